@@ -1,0 +1,64 @@
+"""Options and error handling shared by the commands (one place, like rasterio's)."""
+
+from __future__ import annotations
+
+import functools
+import sys
+
+import click
+
+from gsh_lab.errors import InputError
+
+#: exit codes
+EXIT_OK, EXIT_BREAKDOWN, EXIT_INPUT = 0, 1, 2
+
+
+def fail_input(message: str) -> None:
+    click.echo(f"error: {message}", err=True)
+    sys.exit(EXIT_INPUT)
+
+
+def handles_input_errors(func):
+    """Turn an :class:`InputError` into one line on stderr and exit code 2."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        try:
+            return func(*args, **kwargs)
+        except InputError as exc:
+            fail_input(exc.one_line())
+
+    return wrapper
+
+
+def parse_set_options(values: tuple[str, ...]) -> dict[str, str]:
+    """``('B0=1.5GPa', ...)`` -> ``{'B0': '1.5GPa'}``; validated later like the file."""
+    out: dict[str, str] = {}
+    for item in values:
+        key, sep, value = item.partition("=")
+        key, value = key.strip(), value.strip()
+        if not sep or not key or not value:
+            raise InputError(f"--set {item!r}: expected KEY=VALUE, e.g. B0=1.5GPa", "command line")
+        out[key] = value
+    return out
+
+
+params_option = click.option(
+    "--params", "parameter_set", metavar="NAME|PATH",
+    help="Parameter set (I, II, III, or a YAML file); overrides the protocol's.",
+)
+set_option = click.option(
+    "--set", "set_values", multiple=True, metavar="KEY=VALUE",
+    help="Override one parameter, with its unit (e.g. --set B0=1.5GPa). Repeatable.",
+)
+level_option = click.option(
+    "--level", default=None, metavar="LEVEL",
+    help="Model level (auto, hypoplastic); overrides the protocol's.",
+)
+method_option = click.option(
+    "--method", default=None, metavar="METHOD",
+    help="Integration method (auto, LSODA, Radau, BDF, RK45, DOP853).",
+)
+rtol_option = click.option(
+    "--rtol", default=None, type=float, help="Relative tolerance; overrides the protocol's."
+)

@@ -1,0 +1,89 @@
+"""``gsh-lab run``: run a protocol, write HDF5 (and a plot)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from gsh_lab.cli.options import (
+    EXIT_BREAKDOWN,
+    fail_input,
+    handles_input_errors,
+    level_option,
+    method_option,
+    params_option,
+    parse_set_options,
+    rtol_option,
+    set_option,
+)
+
+
+def _check_output(path: Path | None, overwrite: bool, what: str) -> None:
+    if path is None:
+        return
+    if path.exists() and not overwrite:
+        fail_input(f"{path}: {what} exists; pass --overwrite to replace it")
+    if not path.parent.exists():
+        fail_input(f"{path}: folder {path.parent} does not exist")
+
+
+@click.command()
+@click.argument("protocol", metavar="PROTOCOL")
+@click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
+              help="HDF5 file to write.")
+@params_option
+@set_option
+@click.option("--plot", "plot_path", type=click.Path(path_type=Path), default=None,
+              help="Also draw q-eps_a, eps_v-eps_a, e-eps_a and the stress path to this PNG.")
+@level_option
+@method_option
+@rtol_option
+@click.option("--overwrite", is_flag=True, help="Replace existing output files.")
+@click.option("-q", "--quiet", is_flag=True, help="Print only warnings and errors.")
+@handles_input_errors
+def run(protocol, output, parameter_set, set_values, plot_path, level, method, rtol, overwrite,
+        quiet):
+    """Run PROTOCOL (a YAML file, or the name of a shipped protocol).
+
+    Every sample goes through every stage. A stage that breaks down (yield
+    surface, density window, alpha >= 1, a stress it cannot hold, the solver
+    giving up) stops with its reason; its output up to there is kept and
+    marked, and the exit code is 1.
+    """
+    from gsh_lab.lab import run_scene
+    from gsh_lab.protocol.parse import load_protocol
+    from gsh_lab.result.hdf5 import write_result
+    from gsh_lab.scene.build import build_scene
+
+    _check_output(output, overwrite, "output")
+    _check_output(plot_path, overwrite, "plot")
+    prot = load_protocol(protocol)
+    scene = build_scene(prot, parameter_set, parse_set_options(set_values), level, method, rtol)
+    for w in scene.warnings:
+        click.echo(f"warning: {w}", err=True)
+    if not quiet:
+        click.echo(f"{prot.name}: {len(scene.samples)} sample(s) x {len(scene.stages)} stage(s), "
+                   f"parameter set {scene.params.name}, level {scene.level.name}, "
+                   f"{scene.method} rtol={scene.rtol:g}")
+    result = run_scene(scene)
+    write_result(output, result, command=["gsh-lab", *sys.argv[1:]])
+    if plot_path is not None:
+        from gsh_lab.result.plot import plot_triaxial
+
+        plot_triaxial(output, plot_path, title=f"{prot.name} (set {scene.params.name})")
+    for sample in result.samples:
+        for st in sample.stages:
+            line = (f"  {sample.plan.spec.name:>12s} / {st.spec.name:<12s} {st.status:<10s} "
+                    f"{st.message}")
+            if st.stats:
+                line += (f"  [nfev {st.stats['nfev']}, {st.stats['n_steps']} steps, "
+                         f"{1e3 * st.stats['wall_time']:.1f} ms]")
+            if st.ok and quiet:
+                continue
+            click.echo(line, err=not st.ok)
+    if not quiet:
+        click.echo(f"wrote {output}" + (f" and {plot_path}" if plot_path else ""))
+    if not result.ok:
+        sys.exit(EXIT_BREAKDOWN)

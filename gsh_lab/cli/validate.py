@@ -1,0 +1,54 @@
+"""``gsh-lab validate``: check a protocol without running it."""
+
+from __future__ import annotations
+
+import click
+
+from gsh_lab.cli.options import (
+    handles_input_errors,
+    level_option,
+    params_option,
+    parse_set_options,
+    set_option,
+)
+
+
+def _describe_control(ctl) -> str:
+    if ctl.kind == "strain_rate":
+        return f"strain rate {ctl.value:g} /s"
+    if ctl.kind == "stress":
+        return "stress held" if ctl.value is None else f"stress held at {ctl.value / 1e3:g} kPa"
+    return f"stress rate {ctl.value / 1e3:g} kPa/s"
+
+
+@click.command()
+@click.argument("protocol", metavar="PROTOCOL")
+@params_option
+@set_option
+@level_option
+@handles_input_errors
+def validate(protocol, parameter_set, set_values, level):
+    """Parse and check PROTOCOL (exit 2 on the first error); print what would run."""
+    from gsh_lab.protocol.parse import load_protocol
+    from gsh_lab.scene.build import build_scene
+
+    prot = load_protocol(protocol)
+    scene = build_scene(prot, parameter_set, parse_set_options(set_values), level)
+    click.echo(f"{prot.source}: ok")
+    click.echo(f"  parameter set: {scene.params.name} ({scene.params.source})")
+    click.echo(f"  model level:   {scene.level.name} -- {scene.level_reason}")
+    click.echo(f"  solver:        {scene.method}, rtol {scene.rtol:g}, atol {scene.atol:g}")
+    for s in scene.samples:
+        sx, sy, sz = (v / 1e3 for v in s.spec.stress)
+        click.echo(f"  sample {s.spec.name}: rho/rho_cp {s.x0:.5g}, void ratio "
+                   f"{s.void_ratio0:.4g}, stress (xx, yy, zz) = ({sx:g}, {sy:g}, {sz:g}) kPa, "
+                   f"{s.spec.preparation}")
+    for st in scene.stages:
+        ctl = ", ".join(f"{c}: {_describe_control(k)}" for c, k in zip(("xx", "yy", "zz"),
+                                                                       st.controls))
+        ends = [f"{c.variable} {c.kind.replace('_', ' ')} {c.value:g}" for c in st.until]
+        if st.duration is not None:
+            ends.append(f"after {st.duration:g} s")
+        click.echo(f"  stage {st.name}: {ctl}; ends {' or '.join(ends)}")
+    for w in scene.warnings:
+        click.echo(f"warning: {w}", err=True)

@@ -1,0 +1,232 @@
+"""Run a scene: every sample through every stage, collecting outputs and statistics.
+
+This is the library entry point the CLI calls::
+
+    protocol = load_protocol("protocols/drained_triaxial.yaml")
+    scene = build_scene(protocol)
+    result = run_scene(scene)
+    write_result("out.h5", result)
+
+A stage that breaks down (status ``stopped`` or ``failed``) keeps its output
+up to the breakdown; later stages of that sample are ``skipped``; other
+samples still run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gsh_lab.models.element import STRAIN_RATE, STRESS, Drive, ElementSystem, to_user
+from gsh_lab.observables import VARIABLES
+from gsh_lab.protocol.schema import Condition, StageSpec
+from gsh_lab.scene.build import SamplePlan, Scene
+from gsh_lab.solver.stage import COMPLETED, SKIPPED, STOPPED, Event, integrate_stage
+from gsh_lab.units import format_quantity
+
+INCOMPLETE = "incomplete"  # ran to its time bound without meeting its until condition
+#: time bound of a stage that has only 'until' conditions [s]
+MAX_STAGE_DURATION = 1e9
+
+
+@dataclass
+class StageResult:
+    spec: StageSpec
+    index: int
+    status: str
+    message: str
+    event: str | None
+    data: dict[str, np.ndarray] = field(default_factory=dict)
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == COMPLETED
+
+
+@dataclass
+class SampleResult:
+    plan: SamplePlan
+    stages: list[StageResult]
+
+    @property
+    def ok(self) -> bool:
+        return all(s.ok for s in self.stages)
+
+
+@dataclass
+class RunResult:
+    scene: Scene
+    samples: list[SampleResult]
+    wall_time: float
+
+    @property
+    def ok(self) -> bool:
+        return all(s.ok for s in self.samples)
+
+
+def observe(system: ElementSystem, params, t: float, y) -> dict[str, float]:
+    """All scalar outputs at one state (compression-positive, SI)."""
+    k = system.kernel
+    c = k.prepare(y)
+    v, _, _, _ = system.solve_rates(t, y, c, guess=system._v_cache)
+    s1, s2, s3 = (float(s) for s in k.stress(c))
+    e1, e2, e3 = (float(e) for e in to_user(y[:3]))
+    obs = {k_: float(val) for k_, val in k.observe(c, v).items()}
+    x = obs["density_ratio"]
+    p = (s1 + s2 + s3) / 3.0
+    sr = 0.5 * (s1 + s2)
+    q = s3 - sr
+    er = 0.5 * (e1 + e2)
+    out = {
+        "time": t,
+        "eps_xx": e1, "eps_yy": e2, "eps_zz": e3,
+        "eps_a": e3, "eps_r": er, "eps_v": e1 + e2 + e3, "eps_q": 2.0 / 3.0 * (e3 - er),
+        "eps_a_engineering": -math.expm1(-e3),
+        "sigma_xx": s1, "sigma_yy": s2, "sigma_zz": s3, "sigma_a": s3, "sigma_r": sr,
+        "p": p, "q": q,
+        "sigma_s": math.sqrt((s1 - p) ** 2 + (s2 - p) ** 2 + (s3 - p) ** 2),
+        "stress_ratio": q / p,
+        "q_over_sigma_r": q / sr,
+        "void_ratio": params.void_ratio(x),
+    }
+    out.update(obs)
+    out["_v"] = [-float(a.real) for a in v]  # compression-positive strain rates
+    out["_u"] = [-float(a) for a in y[3:6]]  # compression-positive elastic strain
+    return out
+
+
+def _condition_event(cond: Condition, system, params) -> Event:
+    direction = {"rises_to": +1, "falls_to": -1, "reaches": 0}[cond.kind]
+    shown = format_quantity(cond.value, VARIABLES[cond.variable][0])
+    if cond.variable == "time":
+        def g(t, y):
+            return t - cond.value
+    else:
+        def g(t, y):
+            return observe(system, params, t, y)[cond.variable] - cond.value
+    verb = cond.kind.replace("_", " ")
+    return Event(
+        f"until_{cond.variable}", g, direction, "until",
+        f"until condition met: {cond.variable} {verb} {shown}",
+    )
+
+
+def _drives(stage: StageSpec, stress_now) -> list[Drive]:
+    drives = []
+    for comp, ctl in enumerate(stage.controls):
+        if ctl.kind == "strain_rate":
+            drives.append(Drive(STRAIN_RATE, rate=ctl.value))
+        elif ctl.kind == "stress":
+            target = stress_now[comp] if ctl.value is None else ctl.value
+            drives.append(Drive(STRESS, rate=0.0, target=target))
+        else:  # stress_rate
+            drives.append(Drive(STRESS, rate=ctl.value, target=stress_now[comp]))
+    return drives
+
+
+def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
+    level, params = scene.level, scene.params
+    kernel = level.kernel(plan.x0)
+    breakdown = level.breakdown_events(kernel)
+    y = np.array(plan.y0, dtype=float)
+    t = 0.0
+    results: list[StageResult] = []
+    failed = False
+    settings = scene.protocol.solver
+    for index, stage in enumerate(scene.stages):
+        if failed:
+            results.append(StageResult(stage, index, SKIPPED,
+                                       "skipped: an earlier stage of this sample did not complete",
+                                       None))
+            continue
+        stress_now = [float(s) for s in kernel.stress(kernel.prepare(y))]
+        drives = _drives(stage, stress_now)
+        mismatch = [
+            (comp, d.target, stress_now[comp])
+            for comp, (d, ctl) in enumerate(zip(drives, stage.controls))
+            if ctl.kind == "stress" and ctl.value is not None
+            and abs(d.target - stress_now[comp]) > 1e-6 * abs(stress_now[comp])
+        ]
+        if mismatch:
+            comp, want, have = mismatch[0]
+            results.append(StageResult(
+                stage, index, STOPPED,
+                f"component {'xyz'[comp] * 2} should be held at {want:g} Pa but the sample is at "
+                f"{have:g} Pa at the stage start (use 'stress: hold' or a stress_rate stage)",
+                "stress_target_mismatch"))
+            failed = True
+            continue
+        system = ElementSystem(kernel, drives, t, settings.constraint_stabilization)
+        events = [
+            Event(b.name, (lambda t_, y_, f=b.function: f(y_)), -1, "breakdown", b.reason)
+            for b in breakdown
+        ]
+        if system.S:
+            d0 = system.control_determinant(t, y)
+            if d0 != 0.0 and math.isfinite(d0):
+                events.append(Event(
+                    "stress_target_singular",
+                    lambda t_, y_, d0=d0, s=system: s.control_determinant(t_, y_) / d0,
+                    -1, "breakdown",
+                    "the stress target cannot be held: the response to the controlled rates "
+                    "became singular (a peak: the sample softens under the held stress)",
+                ))
+        events.extend(_condition_event(c, system, params) for c in stage.until)
+        if stage.duration is not None:
+            t_bound, end_msg = t + stage.duration, "reached the stage duration"
+        else:
+            t_bound, end_msg = t + MAX_STAGE_DURATION, "reached the time bound"
+        integ = integrate_stage(
+            system, y, t, t_bound, scene.method, scene.rtol, scene.atol, events,
+            max_steps=settings.max_steps, stop_message=end_msg,
+        )
+        status, message = integ.status, integ.message
+        if status == COMPLETED and integ.event is None and stage.duration is None:
+            status = INCOMPLETE
+            message = (f"until condition not met within {MAX_STAGE_DURATION:g} s "
+                       f"(the stage's time bound)")
+        t_out, y_out = integ.sample(stage.output.points, stage.output.every)
+        data = _collect(system, params, t_out, y_out)
+        stats = {
+            "nfev": integ.nfev, "njev": integ.njev, "nlu": integ.nlu, "n_steps": integ.n_steps,
+            "wall_time": integ.wall_time, "constraint_residual": integ.max_residual,
+            "t_start": integ.t_start, "t_end": integ.t_end,
+            "stress_controlled": [("xx", "yy", "zz")[i] for i in system.S],
+            **integ.stats,
+        }
+        results.append(StageResult(stage, index, status, message, integ.event, data, stats))
+        y, t = integ.y_end, integ.t_end
+        if status != COMPLETED:
+            failed = True
+    return SampleResult(plan, results)
+
+
+def _collect(system, params, t_out, y_out) -> dict[str, np.ndarray]:
+    rows = [observe(system, params, float(t), y_out[:, i]) for i, t in enumerate(t_out)]
+    names = [n for n in rows[0] if not n.startswith("_")]
+    data = {n: np.array([r[n] for r in rows]) for n in names}
+    n = len(rows)
+    eye = np.eye(3)
+    strain = np.array([[r["eps_xx"], r["eps_yy"], r["eps_zz"]] for r in rows])
+    stress = np.array([[r["sigma_xx"], r["sigma_yy"], r["sigma_zz"]] for r in rows])
+    data["strain"] = strain[:, :, None] * eye
+    data["stress"] = stress[:, :, None] * eye
+    data["elastic_strain"] = np.array([r["_u"] for r in rows])[:, :, None] * eye
+    data["strain_rate"] = np.array([r["_v"] for r in rows])[:, :, None] * eye
+    assert data["strain"].shape == (n, 3, 3)
+    return data
+
+
+def run_scene(scene: Scene, progress=None) -> RunResult:
+    """Run every sample of the scene (``progress(sample_name)`` is called before each)."""
+    start = time.perf_counter()
+    samples = []
+    for plan in scene.samples:
+        if progress:
+            progress(plan.spec.name)
+        samples.append(run_sample(scene, plan))
+    return RunResult(scene, samples, time.perf_counter() - start)

@@ -1,0 +1,132 @@
+"""Closed forms of the hypoplastic regime: critical state, approach to it, load/unload.
+
+These are the paper's own analytic results (Sec. 3.1-3.2), used as test
+oracles and for quick checks (``gsh-lab params show``, protocol warnings).
+Densities as ``x = rho/rho_cp``; stresses compression-positive [Pa].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from gsh_lab.material.elastic import elastic_pressure, elastic_shear_stress, stiffness_B
+from gsh_lab.material.parameters import ParameterSet
+from gsh_lab.material.transport import alpha1_bar, alpha_bar, lambda_f
+
+
+@dataclass(frozen=True)
+class Coefficients:
+    """Hypoplastic coefficients at one density (``h = 1``, ``alpha`` saturated)."""
+
+    x: float
+    alpha: float
+    alpha1: float
+    lambda_f: float
+    lambda1_f: float
+    B: float
+    A: float
+
+
+def coefficients(params: ParameterSet, x: float) -> Coefficients:
+    p = params.values
+    lf = lambda_f(x, p["lambda0_sqrt_eta10_over_gamma10"], p["a_lambda"], p["a_eta"], p["a_gamma"])
+    B = stiffness_B(x, p["B0"], p["rho_bar_over_rho_cp"], p["B_exponent"])
+    return Coefficients(
+        x=x,
+        alpha=alpha_bar(x, p["alpha_bar0"], p["a_alpha"]),
+        alpha1=alpha1_bar(x, p["alpha1_bar0"], p["a_alpha1"]),
+        lambda_f=lf,
+        lambda1_f=lf / p["lambda_over_lambda1"],
+        B=B,
+        A=B / p["B_over_A"],
+    )
+
+
+@dataclass(frozen=True)
+class CriticalState:
+    x: float
+    u_c: float  # [3b-3a]
+    Delta_c: float  # [3b-3a]
+    P_c: float  # [3b-4a], Pa
+    sigma_c: float  # [3b-4a], Pa (Frobenius norm of the stress deviator)
+    q_c: float  # triaxial compression: sqrt(3/2) sigma_c
+    sigma_r_c: float  # radial stress of the triaxial-compression critical state, P_c - q_c/3
+
+    @property
+    def stress_ratio(self) -> float:
+        """``q/p`` at the critical state (triaxial compression)."""
+        return self.q_c / self.P_c
+
+    @property
+    def friction_angle(self) -> float:
+        """Critical (dynamic) friction angle in triaxial compression, degrees:
+        ``sin(phi) = 3 M/(6 + M)`` with ``M = q/p``."""
+        M = self.stress_ratio
+        return math.degrees(math.asin(3.0 * M / (6.0 + M)))
+
+
+def critical_state(params: ParameterSet, x: float, alpha1_stress_term: bool = False):
+    """Critical state at density ``x`` [3b-3a, 3b-4a, 3b-3c].
+
+    ``u_c = (1-alpha)/(lambda f)``, ``Delta_c = u_c alpha1/(lambda1 f)``,
+    ``P_c = (1-alpha) P_Delta(Delta_c, u_c)``, ``sigma_c = (1-alpha) pi_s(Delta_c, u_c)``
+    (plus ``alpha1 u_c P_Delta`` if the alpha1 stress term is on [2c-2b]).
+    """
+    c = coefficients(params, x)
+    u_c = (1.0 - c.alpha) / c.lambda_f
+    D_c = u_c * c.alpha1 / c.lambda1_f
+    PD = elastic_pressure(D_c, u_c, c.B, c.A)
+    P_c = (1.0 - c.alpha) * PD
+    sigma_c = (1.0 - c.alpha) * elastic_shear_stress(D_c, u_c, c.A)
+    if alpha1_stress_term:
+        sigma_c += c.alpha1 * u_c * PD
+    q_c = math.sqrt(1.5) * sigma_c
+    return CriticalState(x, u_c, D_c, P_c, sigma_c, q_c, P_c - q_c / 3.0)
+
+
+def critical_density_at_radial_stress(
+    params: ParameterSet, sigma_r: float, alpha1_stress_term: bool = False
+) -> float | None:
+    """Density ``x`` of the triaxial-compression critical state at radial stress ``sigma_r``.
+
+    Returns None if no critical state with that radial stress lies in the
+    window ``(rho_lp, rho_cp)`` -- e.g. set I at 100 kPa, where it would lie
+    below ``rho_lp`` (note Sec. 9).
+    """
+    from scipy.optimize import brentq
+
+    x_lp = params.rho_lp_ratio
+    lo, hi = x_lp * (1 + 1e-12), 1.0 - 1e-9
+
+    def f(x):
+        return math.log(critical_state(params, x, alpha1_stress_term).sigma_r_c / sigma_r)
+
+    f_lo, f_hi = f(lo), f(hi)
+    if f_lo * f_hi > 0.0:
+        return None
+    return brentq(f, lo, hi, xtol=1e-14)
+
+
+def approach_at_constant_density(params: ParameterSet, x: float, Delta0: float, eps_s):
+    """Approach to the critical state at constant density [3b-6].
+
+    ``eps_s = v_s t`` (Frobenius shear strain). Returns ``(u_s, Delta)``:
+    ``u_s = u_c (1 - exp(-lambda f eps_s))``,
+    ``Delta = Delta_c (1 + f1 exp(-lambda f eps_s) + f2 exp(-lambda1 f eps_s))``,
+    ``f1 = lambda1/(lambda - lambda1)``, ``f2 = Delta0/Delta_c - lambda/(lambda - lambda1)``.
+    Works on numpy arrays.
+    """
+    import numpy as np
+
+    c = coefficients(params, x)
+    cs = critical_state(params, x)
+    ratio = params.values["lambda_over_lambda1"]  # lambda/lambda1
+    f1 = 1.0 / (ratio - 1.0)
+    f2 = Delta0 / cs.Delta_c - ratio / (ratio - 1.0)
+    eps_s = np.asarray(eps_s, dtype=float)
+    u_s = cs.u_c * (1.0 - np.exp(-c.lambda_f * eps_s))
+    Delta = cs.Delta_c * (
+        1.0 + f1 * np.exp(-c.lambda_f * eps_s) + f2 * np.exp(-c.lambda1_f * eps_s)
+    )
+    return u_s, Delta

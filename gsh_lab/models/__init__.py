@@ -1,0 +1,11 @@
+"""Model levels: each level is one module fixing one set of equations.
+
+``LEVELS`` maps a level name to its class, ordered from the least to the
+richest model. See :mod:`gsh_lab.models.base` for the contract.
+"""
+
+from gsh_lab.models.hypoplastic import HypoplasticLevel
+
+LEVELS = {HypoplasticLevel.name: HypoplasticLevel}
+
+__all__ = ["LEVELS", "HypoplasticLevel"]

@@ -1,0 +1,218 @@
+"""A uniform element under mixed control: the closed ODE system a solver integrates.
+
+Each principal component is either *strain-rate controlled* (its rate is
+given) or *stress controlled* (its stress follows ``target + rate * tau``,
+``tau`` the time since the stage start). The unknown rates of the
+stress-controlled components are solved inside the right-hand side so that
+
+    d sigma_i/dt = target_rate_i  [+ kappa (target_i(t) - sigma_i)]   for every stress-controlled i,
+
+by Newton's method on the level's analytic ``d sigma/dt`` and ``d(d sigma/dt)/dv``
+(warm-started from the previous solution; it converges in one or two
+iterations). ``kappa`` [1/s] is an optional drift correction, 0 by default:
+with it off the constraint residual measures the integration error alone.
+
+The Jacobian handed to implicit solvers is a complex-step derivative of the
+closed right-hand side, including the solved rates: exact to rounding (no
+finite-difference noise), at the cost of one complex right-hand side per
+state component.
+
+Sign conventions: this module speaks the paper's language (tension-positive
+rates and strains, compression-positive stress). :func:`to_user` is the one
+place where strains become compression-positive.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gsh_lab.models.base import Kernel
+
+STRAIN_RATE = "strain_rate"
+STRESS = "stress"
+
+_NEWTON_MAXITER = 40
+_COMPLEX_STEP = 1e-30
+
+
+@dataclass(frozen=True)
+class Drive:
+    """Resolved control of one principal component for one stage.
+
+    kind : ``strain_rate`` or ``stress``
+    rate : compression-positive strain rate [1/s] (strain_rate) or stress rate [Pa/s] (stress)
+    target : compression-positive stress at the stage start [Pa] (stress only)
+    """
+
+    kind: str
+    rate: float = 0.0
+    target: float = 0.0
+
+
+def to_user(strain_tension_positive):
+    """Internal (tension-positive) strains or rates -> the user's compression-positive ones."""
+    return 0.0 - np.asarray(strain_tension_positive)  # 0.0 - x: no negative zeros
+
+
+def _solve_small(J, F):
+    """Solve ``J x = F`` for n <= 3 by Gaussian elimination (float or complex, no numpy)."""
+    n = len(F)
+    if n == 1:
+        return [F[0] / J[0][0]]
+    A = [list(row) + [F[i]] for i, row in enumerate(J)]
+    for k in range(n):
+        piv = max(range(k, n), key=lambda i: abs(A[i][k]))
+        A[k], A[piv] = A[piv], A[k]
+        akk = A[k][k]
+        for i in range(k + 1, n):
+            f = A[i][k] / akk
+            if f != 0.0:
+                for j in range(k, n + 1):
+                    A[i][j] -= f * A[k][j]
+    x = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        s = A[i][n]
+        for j in range(i + 1, n):
+            s -= A[i][j] * x[j]
+        x[i] = s / A[i][i]
+    return x
+
+
+def _det_small(J):
+    n = len(J)
+    if n == 1:
+        return J[0][0]
+    if n == 2:
+        return J[0][0] * J[1][1] - J[0][1] * J[1][0]
+    return (
+        J[0][0] * (J[1][1] * J[2][2] - J[1][2] * J[2][1])
+        - J[0][1] * (J[1][0] * J[2][2] - J[1][2] * J[2][0])
+        + J[0][2] * (J[1][0] * J[2][1] - J[1][1] * J[2][0])
+    )
+
+
+class ElementSystem:
+    """Closed right-hand side, Jacobian and control diagnostics for one stage."""
+
+    def __init__(self, kernel: Kernel, drives, t_start: float, kappa: float = 0.0):
+        if len(drives) != 3:
+            raise ValueError("an element needs one drive per principal component")
+        self.kernel = kernel
+        self.drives = tuple(drives)
+        self.t_start = float(t_start)
+        self.kappa = float(kappa)
+        self.S = [i for i, d in enumerate(self.drives) if d.kind == STRESS]
+        # internal (tension-positive) rates of the strain-controlled components
+        self._v_known = [(-d.rate if d.kind == STRAIN_RATE else 0.0) for d in self.drives]
+        self._v_cache = self._initial_guess()
+        self.newton_failures = 0
+        self.newton_iterations = 0
+        self.rhs_calls = 0
+
+    def _initial_guess(self):
+        v = list(self._v_known)
+        known = [v[i] for i in range(3) if i not in self.S]
+        scale = max((abs(a) for a in known), default=0.0)
+        if scale == 0.0:
+            # stress-driven only: a rate of the order of (stress rate / stiffness)
+            scale = 1e-6
+        for i in self.S:
+            v[i] = 0.5 * scale  # lateral expansion under axial compression
+        return v
+
+    # -- stress targets ----------------------------------------------------
+    def target(self, t):
+        tau = t - self.t_start
+        return [self.drives[i].target + self.drives[i].rate * tau for i in self.S]
+
+    def residual(self, t, y):
+        """Largest relative deviation of a stress-controlled component from its target."""
+        if not self.S:
+            return 0.0
+        s = self.kernel.stress(self.kernel.prepare(y))
+        worst = 0.0
+        for i, tgt in zip(self.S, self.target(t)):
+            scale = max(abs(tgt), 1.0)
+            worst = max(worst, abs(s[i].real - tgt) / scale)
+        return worst
+
+    # -- rates ---------------------------------------------------------------
+    def solve_rates(self, t, y, c=None, guess=None):
+        """Principal strain rates (tension-positive) with the stress targets held.
+
+        Returns ``(v, ydot, sdot, J)``.
+        """
+        k = self.kernel
+        if c is None:
+            c = k.prepare(y)
+        S = self.S
+        v = list(self._v_cache if guess is None else guess)
+        for i in range(3):
+            if i not in S:
+                v[i] = self._v_known[i]
+        if not S:
+            ydot, sdot, J = k.evaluate(c, v)
+            return v, ydot, sdot, J
+        sigma = k.stress(c)
+        tau = t - self.t_start
+        goal = []
+        for i in S:
+            d = self.drives[i]
+            g = d.rate
+            if self.kappa:
+                g += self.kappa * (d.target + d.rate * tau - sigma[i])
+            goal.append(g)
+        converged = False
+        for _ in range(_NEWTON_MAXITER):
+            ydot, sdot, J = k.evaluate(c, v)
+            self.newton_iterations += 1
+            F = [sdot[i] - gi for i, gi in zip(S, goal)]
+            Jss = [[J[i][j] for j in S] for i in S]
+            try:
+                dv = _solve_small(Jss, F)
+            except ZeroDivisionError:
+                break
+            vmax = 0.0
+            step = 0.0
+            for n, i in enumerate(S):
+                v[i] -= dv[n]
+                step = max(step, abs(dv[n]))
+            vmax = max(abs(a) for a in v)
+            if step <= 1e-13 * vmax or vmax == 0.0:
+                converged = True
+                ydot, sdot, J = k.evaluate(c, v)
+                break
+        if not converged:
+            self.newton_failures += 1
+        return v, ydot, sdot, J
+
+    def rhs(self, t, y):
+        """``dy/dt`` as a numpy array (the function handed to the ODE solver)."""
+        self.rhs_calls += 1
+        v, ydot, _, _ = self.solve_rates(t, y)
+        self._v_cache = v
+        return np.array(ydot)
+
+    def jacobian(self, t, y):
+        """Complex-step Jacobian of :meth:`rhs`, including the solved rates."""
+        n = len(y)
+        out = np.empty((n, n))
+        yc = [complex(a) for a in y]
+        guess = [complex(a) for a in self._v_cache]
+        for j in range(n):
+            yj = list(yc)
+            yj[j] += 1j * _COMPLEX_STEP
+            _, ydot, _, _ = self.solve_rates(t, yj, guess=guess)
+            for i in range(n):
+                out[i, j] = ydot[i].imag / _COMPLEX_STEP
+        return out
+
+    def control_determinant(self, t, y):
+        """Determinant of ``d(d sigma_S/dt)/d v_S``; a sign change means the
+        stress targets can no longer be held by any finite rate (a peak)."""
+        if not self.S:
+            return 1.0
+        v, _, _, J = self.solve_rates(t, y, guess=self._v_cache)
+        return _det_small([[J[i][j] for j in self.S] for i in self.S]).real

@@ -1,0 +1,1 @@
+"""Protocol stage of the pipeline: YAML text -> validated, typed objects (:mod:`.schema`)."""

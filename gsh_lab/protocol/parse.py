@@ -1,0 +1,363 @@
+"""Protocol YAML -> validated :class:`~gsh_lab.protocol.schema.Protocol`.
+
+Every error is one line naming the file and the key path, e.g.
+``drained_triaxial.yaml: stages[0].control.radial: unknown unit 'kpa'``.
+Unknown keys are errors (with a suggestion), never ignored. See
+``docs/protocol.md`` for the language.
+"""
+
+from __future__ import annotations
+
+from difflib import get_close_matches
+from pathlib import Path
+from typing import Any
+
+from gsh_lab.errors import InputError
+from gsh_lab.observables import VARIABLES
+from gsh_lab.protocol.schema import (
+    ComponentControl,
+    Condition,
+    DensitySpec,
+    MaterialSpec,
+    ModelSpec,
+    OutputSpec,
+    Protocol,
+    SampleSpec,
+    SolverSpec,
+    StageSpec,
+)
+from gsh_lab.units import parse_quantity
+from gsh_lab.yamlio import load_yaml_text, read_yaml_file
+
+TOP_KEYS = ("name", "description", "material", "model", "solver", "samples", "stages")
+CONTROL_KINDS = {"strain_rate": "rate", "stress": "pressure", "stress_rate": None}
+CONDITION_KINDS = ("rises_to", "falls_to", "reaches")
+DENSITY_KINDS = ("void_ratio", "density_ratio", "relative_density")
+PREPARATIONS = ("consolidated", "at_rest")
+
+
+def _check_keys(node: dict, allowed, path: str | None, required=()):
+    for key in node:
+        if key not in allowed:
+            hint = get_close_matches(str(key), list(allowed), n=1, cutoff=0.6)
+            hint_text = f" (did you mean '{hint[0]}'?)" if hint else ""
+            where = f"{path}.{key}" if path else str(key)
+            raise InputError(
+                f"unknown key '{key}'{hint_text}; expected one of: {', '.join(allowed)}", path=where
+            )
+    for key in required:
+        if key not in node:
+            raise InputError(f"missing required key '{key}'", path=path)
+
+
+def _mapping(value, path: str) -> dict:
+    if not isinstance(value, dict):
+        raise InputError(f"expected a mapping, got {_kind(value)}", path=path)
+    return value
+
+
+def _kind(value) -> str:
+    if value is None:
+        return "nothing"
+    return {dict: "a mapping", list: "a list", str: f"the text {value!r}"}.get(
+        type(value), repr(value)
+    )
+
+
+def _positive(value: float, path: str, what: str) -> float:
+    if not value > 0.0:
+        raise InputError(f"{what} must be positive, got {value:g}", path=path)
+    return value
+
+
+def _rate_or_pressure_rate(raw, path: str) -> float:
+    """A stress rate: '<number> kPa/s' etc. (pressure per time)."""
+    if isinstance(raw, str) and "/" in raw:
+        head, _, tail = raw.rpartition("/")
+        seconds = parse_quantity("1 " + tail.strip(), "time", path)
+        return parse_quantity(head.strip(), "pressure", path) / seconds
+    raise InputError(f"expected a stress rate such as '1 kPa/s', got {raw!r}", path=path)
+
+
+def _material(node, path="material") -> MaterialSpec:
+    if isinstance(node, str):
+        return MaterialSpec(parameter_set=node)
+    node = _mapping(node, path)
+    _check_keys(node, ("parameter_set", "overrides"), path, required=("parameter_set",))
+    name = node["parameter_set"]
+    if not isinstance(name, str) or not name:
+        raise InputError("expected a set name or a file path", path=f"{path}.parameter_set")
+    overrides = node.get("overrides") or {}
+    overrides = _mapping(overrides, f"{path}.overrides")
+    return MaterialSpec(parameter_set=name, overrides={str(k): v for k, v in overrides.items()})
+
+
+def _model(node, path="model") -> ModelSpec:
+    if node is None:
+        return ModelSpec()
+    if isinstance(node, str):
+        return ModelSpec(level=node)
+    node = _mapping(node, path)
+    _check_keys(node, ("level", "options"), path)
+    level = node.get("level", "auto")
+    if not isinstance(level, str):
+        raise InputError(f"expected a level name, got {_kind(level)}", path=f"{path}.level")
+    options = _mapping(node.get("options") or {}, f"{path}.options")
+    return ModelSpec(level=level, options=dict(options))
+
+
+def _solver(node, path="solver") -> SolverSpec:
+    if node is None:
+        return SolverSpec()
+    node = _mapping(node, path)
+    keys = ("method", "rtol", "atol", "max_steps", "constraint_stabilization")
+    _check_keys(node, keys, path)
+    method = node.get("method", "auto")
+    if not isinstance(method, str):
+        raise InputError(f"expected a method name, got {_kind(method)}", path=f"{path}.method")
+    rtol = parse_quantity(node.get("rtol", 1e-6), "dimensionless", f"{path}.rtol")
+    if not 1e-14 <= rtol < 1.0:
+        raise InputError(f"rtol must lie in [1e-14, 1), got {rtol:g}", path=f"{path}.rtol")
+    atol = node.get("atol")
+    if atol is not None:
+        atol = parse_quantity(atol, "dimensionless", f"{path}.atol")
+        atol = _positive(atol, f"{path}.atol", "atol")
+    max_steps = node.get("max_steps", 200_000)
+    if not isinstance(max_steps, int) or isinstance(max_steps, bool) or max_steps < 1:
+        raise InputError(
+            f"max_steps must be a positive integer, got {max_steps!r}", path=f"{path}.max_steps"
+        )
+    kappa = node.get("constraint_stabilization", "0 /s")
+    kappa = parse_quantity(kappa, "rate", f"{path}.constraint_stabilization")
+    if kappa < 0:
+        raise InputError("must not be negative", path=f"{path}.constraint_stabilization")
+    return SolverSpec(method, rtol, atol, max_steps, kappa)
+
+
+def _stress_state(node, path: str) -> tuple[float, float, float]:
+    node = _mapping(node, path)
+    if "isotropic" in node:
+        _check_keys(node, ("isotropic",), path)
+        s = parse_quantity(node["isotropic"], "pressure", f"{path}.isotropic")
+        values = {"xx": s, "yy": s, "zz": s}
+        paths = dict.fromkeys(values, f"{path}.isotropic")
+    elif "axial" in node or "radial" in node:
+        _check_keys(node, ("axial", "radial"), path, required=("axial", "radial"))
+        a = parse_quantity(node["axial"], "pressure", f"{path}.axial")
+        r = parse_quantity(node["radial"], "pressure", f"{path}.radial")
+        values = {"xx": r, "yy": r, "zz": a}
+        paths = {"xx": f"{path}.radial", "yy": f"{path}.radial", "zz": f"{path}.axial"}
+    else:
+        _check_keys(node, ("xx", "yy", "zz", "isotropic", "axial", "radial"), path)
+        _check_keys(node, ("xx", "yy", "zz"), path, required=("xx", "yy", "zz"))
+        values = {c: parse_quantity(node[c], "pressure", f"{path}.{c}") for c in ("xx", "yy", "zz")}
+        paths = {c: f"{path}.{c}" for c in values}
+    for c, v in values.items():
+        if not v > 0.0:
+            raise InputError(
+                f"stress must be positive (compression), got {v:g} Pa; a granular sample "
+                "cannot hold tension",
+                path=paths[c],
+            )
+    return values["xx"], values["yy"], values["zz"]
+
+
+def _sample(name: str, node, path: str) -> SampleSpec:
+    node = _mapping(node, path)
+    _check_keys(node, ("density", "stress", "preparation"), path, required=("density", "stress"))
+    dnode = _mapping(node["density"], f"{path}.density")
+    _check_keys(dnode, DENSITY_KINDS, f"{path}.density")
+    if len(dnode) != 1:
+        raise InputError(
+            f"give exactly one of {', '.join(DENSITY_KINDS)}", path=f"{path}.density"
+        )
+    (kind, raw), = dnode.items()
+    dpath = f"{path}.density.{kind}"
+    value = parse_quantity(raw, "strain" if kind == "relative_density" else "dimensionless", dpath)
+    if kind == "void_ratio":
+        _positive(value, dpath, "void ratio")
+    if kind == "density_ratio" and not 0.0 < value < 1.0:
+        raise InputError(f"rho/rho_cp must lie in (0, 1), got {value:g}", path=dpath)
+    stress = _stress_state(node["stress"], f"{path}.stress")
+    prep = node.get("preparation", "consolidated")
+    if prep not in PREPARATIONS:
+        raise InputError(
+            f"unknown preparation {prep!r}; expected one of: {', '.join(PREPARATIONS)}",
+            path=f"{path}.preparation",
+        )
+    return SampleSpec(name=name, density=DensitySpec(kind, value), stress=stress, preparation=prep)
+
+
+def _component(node, path: str) -> ComponentControl:
+    node = _mapping(node, path)
+    _check_keys(node, tuple(CONTROL_KINDS), path)
+    if len(node) != 1:
+        raise InputError(f"give exactly one of {', '.join(CONTROL_KINDS)}", path=path)
+    (kind, raw), = node.items()
+    kpath = f"{path}.{kind}"
+    if kind == "strain_rate":
+        return ComponentControl(kind, parse_quantity(raw, "rate", kpath))
+    if kind == "stress":
+        if raw == "hold":
+            return ComponentControl(kind, None)
+        value = parse_quantity(raw, "pressure", kpath)
+        if not value > 0.0:
+            raise InputError(
+                f"stress must be positive (compression), got {value:g} Pa", path=kpath
+            )
+        return ComponentControl(kind, value)
+    return ComponentControl(kind, _rate_or_pressure_rate(raw, kpath))
+
+
+def _controls(node, path: str):
+    node = _mapping(node, path)
+    _check_keys(node, ("axial", "radial", "xx", "yy", "zz"), path)
+    assigned: dict[str, tuple[ComponentControl, str]] = {}
+    for key, sub in node.items():
+        targets = {"axial": ("zz",), "radial": ("xx", "yy")}.get(key, (key,))
+        ctl = _component(sub, f"{path}.{key}")
+        for comp in targets:
+            if comp in assigned:
+                raise InputError(
+                    f"component {comp} is controlled twice (by '{assigned[comp][1]}' and '{key}')",
+                    path=f"{path}.{key}",
+                )
+            assigned[comp] = (ctl, key)
+    for comp in ("xx", "yy", "zz"):
+        if comp not in assigned:
+            raise InputError(
+                f"component {comp} has no control (give axial + radial, or xx, yy and zz)",
+                path=path,
+            )
+    return tuple(assigned[c][0] for c in ("xx", "yy", "zz"))
+
+
+def _condition(node, path: str) -> Condition:
+    node = _mapping(node, path)
+    _check_keys(node, ("variable", *CONDITION_KINDS), path, required=("variable",))
+    var = node["variable"]
+    if var not in VARIABLES:
+        hint = get_close_matches(str(var), list(VARIABLES), n=1, cutoff=0.6)
+        hint_text = f" (did you mean '{hint[0]}'?)" if hint else ""
+        raise InputError(
+            f"unknown variable {var!r}{hint_text}; known: {', '.join(VARIABLES)}",
+            path=f"{path}.variable",
+        )
+    kinds = [k for k in CONDITION_KINDS if k in node]
+    if len(kinds) != 1:
+        raise InputError(f"give exactly one of {', '.join(CONDITION_KINDS)}", path=path)
+    kind = kinds[0]
+    value = parse_quantity(node[kind], VARIABLES[var][0], f"{path}.{kind}")
+    return Condition(var, kind, value)
+
+
+def _output(node, path: str) -> OutputSpec:
+    if node is None:
+        return OutputSpec()
+    node = _mapping(node, path)
+    _check_keys(node, ("points", "every"), path)
+    if "points" in node and "every" in node:
+        raise InputError("give either 'points' or 'every', not both", path=path)
+    if "every" in node:
+        every = _positive(parse_quantity(node["every"], "time", f"{path}.every"), f"{path}.every",
+                          "output spacing")
+        return OutputSpec(points=None, every=every)
+    points = node.get("points", 201)
+    if not isinstance(points, int) or isinstance(points, bool) or points < 2:
+        raise InputError(f"points must be an integer >= 2, got {points!r}", path=f"{path}.points")
+    return OutputSpec(points=points)
+
+
+def _stage(node, index: int, names: set) -> StageSpec:
+    path = f"stages[{index}]"
+    node = _mapping(node, path)
+    _check_keys(node, ("name", "control", "duration", "until", "output"), path,
+                required=("control",))
+    name = node.get("name", f"stage{index}")
+    if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
+        raise InputError(
+            f"stage name must be letters, digits, '_' or '-', got {name!r}", path=f"{path}.name"
+        )
+    if name in names:
+        raise InputError(f"duplicate stage name {name!r}", path=f"{path}.name")
+    names.add(name)
+    controls = _controls(node["control"], f"{path}.control")
+    duration = node.get("duration")
+    if duration is not None:
+        duration = _positive(parse_quantity(duration, "time", f"{path}.duration"),
+                             f"{path}.duration", "duration")
+    until_node = node.get("until") or []
+    if isinstance(until_node, dict):
+        until_node = [until_node]
+    if not isinstance(until_node, list):
+        raise InputError(f"expected a list of conditions, got {_kind(until_node)}",
+                         path=f"{path}.until")
+    until = tuple(_condition(c, f"{path}.until[{i}]") for i, c in enumerate(until_node))
+    if duration is None and not until:
+        raise InputError("a stage needs a 'duration' or an 'until' condition", path=path)
+    output = _output(node.get("output"), f"{path}.output")
+    return StageSpec(name, controls, duration, until, output, path)
+
+
+def parse_protocol_data(
+    data: Any, text: str, source: str, base_dir: Path | None = None
+) -> Protocol:
+    """Validate parsed YAML ``data``; every error names ``source`` and a key path."""
+    try:
+        data = _mapping(data, None) if data is not None else None
+        if data is None:
+            raise InputError("empty protocol")
+        _check_keys(data, TOP_KEYS, None, required=("material", "samples", "stages"))
+        name = data.get("name", Path(source).stem)
+        description = data.get("description", "")
+        if not isinstance(name, str) or not isinstance(description, str):
+            raise InputError("name and description must be text", path="name")
+        material = _material(data["material"])
+        material = MaterialSpec(material.parameter_set, material.overrides, base_dir)
+        model = _model(data.get("model"))
+        solver = _solver(data.get("solver"))
+        samples_node = _mapping(data["samples"], "samples")
+        if not samples_node:
+            raise InputError("at least one sample is needed", path="samples")
+        samples = []
+        for sname, snode in samples_node.items():
+            sname = str(sname)
+            if not sname.replace("_", "").replace("-", "").isalnum():
+                raise InputError(
+                    f"sample name must be letters, digits, '_' or '-', got {sname!r}",
+                    path=f"samples.{sname}",
+                )
+            samples.append(_sample(sname, snode, f"samples.{sname}"))
+        stages_node = data["stages"]
+        if not isinstance(stages_node, list) or not stages_node:
+            raise InputError("expected a non-empty list of stages", path="stages")
+        names: set = set()
+        stages = tuple(_stage(s, i, names) for i, s in enumerate(stages_node))
+    except InputError as exc:
+        raise InputError(exc.message, source, exc.path) from None
+    return Protocol(
+        name=name, description=description, material=material, model=model, solver=solver,
+        samples=tuple(samples), stages=stages, source=source, text=text,
+    )
+
+
+def parse_protocol_text(text: str, source: str = "<protocol>", base_dir: Path | None = None):
+    return parse_protocol_data(load_yaml_text(text, source), text, source, base_dir)
+
+
+def load_protocol(path: str | Path) -> Protocol:
+    """Read and validate a protocol file (a path, or the name of a shipped protocol)."""
+    from gsh_lab.resources import shipped_files
+
+    p = Path(path)
+    if not p.exists():
+        shipped = shipped_files("protocols")
+        if str(path) in shipped:
+            p = shipped[str(path)]
+        else:
+            raise InputError(
+                f"no such file, and not a shipped protocol (shipped: {', '.join(shipped)})",
+                source=str(path),
+            )
+    data, text = read_yaml_file(p)
+    return parse_protocol_data(data, text, p.name, p.resolve().parent)

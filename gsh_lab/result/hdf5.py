@@ -1,0 +1,143 @@
+"""HDF5 result files: one file per invocation, written atomically.
+
+The layout (also printed by ``gsh-lab --help`` and in ``docs/hdf5-layout.md``)
+is the :data:`gsh_lab.result.layout.LAYOUT` text; a test keeps the three in step.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from gsh_lab import __version__
+from gsh_lab.observables import VARIABLES
+from gsh_lab.result.layout import FORMAT, FORMAT_VERSION, LAYOUT  # noqa: F401
+
+
+def _json(obj) -> str:
+    return json.dumps(obj, sort_keys=True, default=str)
+
+
+def _stage_attrs(stage) -> dict:
+    spec = stage.spec
+    return {
+        "status": stage.status,
+        "message": stage.message,
+        "event": stage.event or "",
+        "controls": _json(
+            {c: {"kind": ctl.kind, "value": ctl.value} for c, ctl in zip("xyz", spec.controls)}
+        ),
+        "duration": spec.duration if spec.duration is not None else np.nan,
+        "until": _json([vars(c) for c in spec.until]),
+    }
+
+
+def write_result(path: str | Path, result, command: list[str] | None = None) -> Path:
+    """Write ``result`` (a :class:`gsh_lab.lab.RunResult`) to ``path`` atomically.
+
+    The file is written to a temporary name in the same folder and renamed,
+    so an interrupted run never leaves a broken file under ``path``.
+    """
+    import h5py
+
+    path = Path(path)
+    scene = result.scene
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    os.close(fd)
+    try:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = FORMAT
+            f.attrs["format_version"] = FORMAT_VERSION
+            f.attrs["gsh_lab_version"] = __version__
+            f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+            f.attrs["protocol_name"] = scene.protocol.name
+            f.attrs["protocol_file"] = scene.protocol.source
+            f.attrs["protocol_text"] = scene.protocol.text
+            f.attrs["command"] = " ".join(command if command is not None else sys.argv)
+            f.attrs["status"] = "ok" if result.ok else "breakdown"
+            f.attrs["warnings"] = _json(scene.warnings)
+            f.attrs["wall_time"] = result.wall_time
+
+            g = f.create_group("parameters")
+            for name, value in scene.params.values.items():
+                g.attrs[name] = value
+            info = json.loads(scene.params.to_json())
+            g.attrs["units"] = _json(info["units"])
+            g.attrs["provenance"] = _json(info["provenance"])
+            g.attrs["set_name"] = scene.params.name
+            g.attrs["set_source"] = scene.params.source
+            g.attrs["set_meta"] = _json(scene.params.meta)
+            g.attrs["set_text"] = scene.params.text
+            g.attrs["rho_lp_over_rho_cp"] = scene.params.rho_lp_ratio
+
+            g = f.create_group("model")
+            g.attrs["level"] = scene.level.name
+            g.attrs["level_reason"] = scene.level_reason
+            g.attrs["description"] = scene.level.description
+            g.attrs["options"] = _json(scene.level.options)
+
+            g = f.create_group("solver")
+            for k, v in scene.solver_settings.items():
+                g.attrs[k] = v
+
+            runs = f.create_group("runs")
+            for sample in result.samples:
+                plan = sample.plan
+                rg = runs.create_group(plan.spec.name)
+                rg.attrs["status"] = "ok" if sample.ok else "breakdown"
+                rg.attrs["preparation"] = plan.spec.preparation
+                rg.attrs["density_spec"] = _json(vars(plan.spec.density))
+                rg.attrs["density_ratio0"] = plan.x0
+                rg.attrs["void_ratio0"] = plan.void_ratio0
+                rg.attrs["stress0"] = np.array(plan.spec.stress)
+                sg = rg.create_group("stages")
+                for stage in sample.stages:
+                    name = f"{stage.index:02d}_{stage.spec.name}"
+                    st = sg.create_group(name)
+                    for k, v in _stage_attrs(stage).items():
+                        st.attrs[k] = v
+                    for k, v in stage.stats.items():
+                        st.attrs[k] = v if not isinstance(v, (list, dict)) else _json(v)
+                    for k, arr in stage.data.items():
+                        ds = st.create_dataset(k, data=np.asarray(arr, dtype=float))
+                        if k in VARIABLES:
+                            ds.attrs["units"] = VARIABLES[k][1]
+                            ds.attrs["description"] = VARIABLES[k][2]
+                        elif k in _TENSORS:
+                            ds.attrs["units"], ds.attrs["description"] = _TENSORS[k]
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+_TENSORS = {
+    "strain": ("1", "principal log strain tensor, compression-positive"),
+    "stress": ("Pa", "principal total stress tensor, compression-positive"),
+    "elastic_strain": ("1", "principal elastic strain tensor -u_ij, compression-positive"),
+    "strain_rate": ("1/s", "principal rate of deformation -v_ij, compression-positive"),
+}
+
+
+def read_result(path: str | Path) -> dict:
+    """Read a result file into ``{sample: [(stage_name, attrs, {dataset: array})]}``."""
+    import h5py
+
+    out: dict = {}
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("format") != FORMAT:
+            raise ValueError(f"{path}: not a gsh-lab result file")
+        for sample, rg in f["runs"].items():
+            stages = []
+            for name in sorted(rg["stages"]):
+                st = rg["stages"][name]
+                stages.append((name, dict(st.attrs), {k: st[k][()] for k in st}))
+            out[sample] = stages
+    return out

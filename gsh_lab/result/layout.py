@@ -1,0 +1,34 @@
+"""The HDF5 result layout, as text (light module: ``gsh-lab --help`` prints it)."""
+
+FORMAT = "gsh-lab result"
+FORMAT_VERSION = 1
+
+LAYOUT = """\
+HDF5 layout (format 'gsh-lab result', version 1). All stresses and strains are
+compression-positive; strains are logarithmic (true) strains measured from the
+sample's initial state; SI units (Pa, s).
+
+/                         attrs: format, format_version, gsh_lab_version, created,
+                                 protocol_name, protocol_file, protocol_text,
+                                 command, status ('ok' or 'breakdown'), warnings
+/parameters               attrs: one per parameter (SI value), units, provenance,
+                                 set_name, set_source, set_text (all JSON or text)
+/model                    attrs: level, level_reason, description, options (JSON)
+/solver                   attrs: method, method_reason, rtol, atol (accuracy asked
+                                 of the outputs), tolerance_safety, integrator_rtol,
+                                 integrator_atol, max_steps, constraint_stabilization,
+                                 jacobian
+/runs/<sample>            attrs: status, preparation, density_spec, density_ratio0,
+                                 void_ratio0, stress0 [Pa]
+/runs/<sample>/stages/<NN>_<stage>
+    datasets (N output points):
+      (N,3,3)  strain, elastic_strain, strain_rate [1/s], stress [Pa]
+      (N)      time [s]; p, q, sigma_a, sigma_r, sigma_s, sigma_xx..sigma_zz [Pa];
+               eps_a, eps_r, eps_v, eps_q, eps_a_engineering, eps_xx..eps_zz;
+               void_ratio, density_ratio (rho/rho_cp), T_g, alpha, Delta, u_s,
+               stress_ratio (q/p), q_over_sigma_r, convexity_margin
+    attrs: status ('completed', 'stopped', 'failed', 'incomplete', 'skipped'),
+           message, event, controls (JSON), duration, until (JSON),
+           nfev, njev, nlu, n_steps, wall_time [s], constraint_residual
+           (largest relative deviation of a held stress), t_start, t_end
+"""

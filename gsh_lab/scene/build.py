@@ -1,0 +1,245 @@
+"""Protocol -> scene: everything resolved and checked before anything is solved.
+
+A :class:`Scene` holds the resolved parameter set, the model level chosen for
+the protocol (and why), the solver settings, and for every sample its initial
+state. Building it is where physics-aware input checks happen (initial density
+inside ``(rho_lp, rho_cp)``, initial stress inside the yield surface,
+``alpha < 1``), so a bad protocol fails with exit code 2 before any output.
+
+Model-level rule ("model no more than a scene needs")
+------------------------------------------------------
+``model: auto`` picks the least level that covers every stage:
+
+* **hypoplastic** -- every stage is driven by a strain rate or a stress rate
+  on at least one component, there is no ambient temperature and no loading
+  device. Rate-controlled (and stress-ramped) lab tests in the hypoplastic
+  rate range.
+* a stage without any driving rate (a held stress: creep, relaxation) needs a
+  granular temperature with its own dynamics: the *relaxational* level, which
+  this version does not have yet. Such a protocol is refused with that
+  reason rather than run on a level that cannot describe it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gsh_lab.errors import InputError
+from gsh_lab.material.parameters import ParameterSet, load_parameter_set
+from gsh_lab.models import LEVELS
+from gsh_lab.models.base import ModelLevel
+from gsh_lab.protocol.schema import Protocol, SampleSpec, StageSpec
+from gsh_lab.solver.methods import DEFAULT_METHOD, METHODS
+
+
+@dataclass
+class SamplePlan:
+    spec: SampleSpec
+    x0: float  # rho/rho_cp at the start
+    void_ratio0: float
+    y0: np.ndarray  # initial state of the model level
+
+
+@dataclass
+class Scene:
+    protocol: Protocol
+    params: ParameterSet
+    level: ModelLevel
+    level_reason: str
+    method: str
+    method_reason: str
+    rtol: float
+    atol: float
+    samples: list[SamplePlan]
+    stages: tuple[StageSpec, ...]
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def solver_settings(self) -> dict:
+        s = self.protocol.solver
+        return {
+            "method": self.method,
+            "method_reason": self.method_reason,
+            "rtol": self.rtol,
+            "atol": self.atol,
+            "tolerance_safety": METHODS[self.method].safety,
+            "integrator_rtol": METHODS[self.method].safety * self.rtol,
+            "integrator_atol": METHODS[self.method].safety * self.atol,
+            "max_steps": s.max_steps,
+            "constraint_stabilization": s.constraint_stabilization,
+            "jacobian": "complex-step of the closed right-hand side (exact to rounding)"
+            if METHODS[self.method].uses_jacobian
+            else "not used",
+        }
+
+
+def stage_is_driven(stage: StageSpec) -> bool:
+    """True if some component has a non-zero strain rate or stress rate."""
+    return any(
+        c.kind in ("strain_rate", "stress_rate") and c.value not in (None, 0.0)
+        for c in stage.controls
+    )
+
+
+def choose_level(protocol: Protocol) -> tuple[str, str]:
+    """Apply the model-level rule (module docstring); returns ``(level, reason)``."""
+    for stage in protocol.stages:
+        if not stage_is_driven(stage):
+            raise InputError(
+                "no component is driven (no strain rate or stress rate): a held-stress stage "
+                "needs the relaxational level (T_g dynamics), which this version does not have",
+                protocol.source, f"{stage.path}.control",
+            )
+    return "hypoplastic", (
+        "every stage is driven by a strain or stress rate, with no ambient temperature and "
+        "no loading device: the rate-independent hypoplastic level covers it"
+    )
+
+
+def _initial_density(spec: SampleSpec, params: ParameterSet, path: str) -> float:
+    kind, value = spec.density.kind, spec.density.value
+    if kind == "density_ratio":
+        return value
+    if kind == "void_ratio":
+        return params.density_ratio_from_void_ratio(value)
+    e_min, e_max = params.get("void_ratio_min"), params.get("void_ratio_max")
+    if e_min is None or e_max is None:
+        raise InputError(
+            f"relative density needs void_ratio_min and void_ratio_max in parameter set "
+            f"'{params.name}'; give void_ratio or density_ratio instead",
+            path=path,
+        )
+    return params.density_ratio_from_void_ratio(e_max - value * (e_max - e_min))
+
+
+def build_scene(
+    protocol: Protocol,
+    parameter_set: str | None = None,
+    overrides: dict[str, str] | None = None,
+    level: str | None = None,
+    method: str | None = None,
+    rtol: float | None = None,
+) -> Scene:
+    """Resolve a protocol into a runnable scene; raises InputError on any bad input.
+
+    ``parameter_set``, ``overrides``, ``level``, ``method`` and ``rtol`` come
+    from the command line and take precedence over the protocol.
+    """
+    src = protocol.source
+    try:
+        params = load_parameter_set(
+            parameter_set or protocol.material.parameter_set, protocol.material.base_dir
+        )
+    except InputError as exc:
+        if exc.source:
+            raise
+        where = "command line: --params" if parameter_set else None
+        raise InputError(exc.message, where or src, None if parameter_set else
+                         "material.parameter_set") from None
+    if protocol.material.overrides:
+        try:
+            params = params.with_overrides(protocol.material.overrides, src)
+        except InputError as exc:
+            where = f"material.overrides.{exc.path or ''}".rstrip(".")
+            raise InputError(exc.message, src, where) from None
+    if overrides:
+        params = params.with_overrides(overrides, "command line")
+
+    requested = level or protocol.model.level
+    if requested == "auto":
+        level_name, reason = choose_level(protocol)
+    else:
+        if requested not in LEVELS:
+            raise InputError(
+                f"unknown model level '{requested}'; known: auto, {', '.join(LEVELS)}",
+                src if not level else "command line", "model.level" if not level else "--level",
+            )
+        level_name = requested
+        choose_level(protocol)  # the same coverage checks apply when forced
+        reason = "requested explicitly" + (" on the command line" if level else " in the protocol")
+    try:
+        model = LEVELS[level_name](params, protocol.model.options)
+    except InputError as exc:
+        raise InputError(exc.message, src, exc.path) from None
+
+    meth = method or protocol.solver.method
+    if meth == "auto":
+        meth, method_reason = DEFAULT_METHOD, (
+            f"default: {DEFAULT_METHOD} switches between Adams and BDF as stiffness requires"
+        )
+    elif meth not in METHODS:
+        raise InputError(
+            f"unknown method '{meth}'; known: auto, {', '.join(METHODS)}",
+            "command line" if method else src, "--method" if method else "solver.method",
+        )
+    else:
+        method_reason = "requested explicitly"
+    rt = rtol if rtol is not None else protocol.solver.rtol
+    at = protocol.solver.atol if protocol.solver.atol is not None else rt * 1e-3
+
+    x_lp = params.rho_lp_ratio
+    samples = []
+    for spec in protocol.samples:
+        path = f"samples.{spec.name}"
+        dpath = f"{path}.density.{spec.density.kind}"
+        try:
+            x0 = _initial_density(spec, params, dpath)
+        except InputError as exc:
+            raise InputError(exc.message, src, exc.path) from None
+        if not x_lp < x0 < 1.0:
+            raise InputError(
+                f"initial density rho/rho_cp = {x0:.6g} (void ratio {params.void_ratio(x0):.4g}) "
+                f"lies outside the elastic window (rho_lp, rho_cp) = ({x_lp:.6g}, 1) of set "
+                f"'{params.name}' (void ratio {params.void_ratio(1.0):.4g} to "
+                f"{params.void_ratio(x_lp):.4g})",
+                src, dpath,
+            )
+        try:
+            y0 = model.initial_state(x0, spec.stress, spec.preparation)
+        except InputError as exc:
+            raise InputError(exc.message, src, f"{path}.{exc.path}" if exc.path else path) from None
+        samples.append(SamplePlan(spec, x0, params.void_ratio(x0), y0))
+
+    first = protocol.stages[0]
+    for spec in protocol.samples:
+        for comp, ctl in enumerate(first.controls):
+            if ctl.kind == "stress" and ctl.value is not None:
+                have = spec.stress[comp]
+                if abs(ctl.value - have) > 1e-9 * have:
+                    raise InputError(
+                        f"holds {'xyz'[comp] * 2} at {ctl.value:g} Pa but sample "
+                        f"'{spec.name}' starts at {have:g} Pa (use 'stress: hold', or a "
+                        "stress_rate stage to get there)",
+                        src, f"{first.path}.control",
+                    )
+
+    scene = Scene(
+        protocol, params, model, reason, meth, method_reason, rt, at, samples, protocol.stages
+    )
+    scene.warnings.extend(_critical_state_warnings(scene))
+    return scene
+
+
+def _critical_state_warnings(scene: Scene) -> list[str]:
+    """Warn where a drained triaxial stage has no elastically stable critical state."""
+    from gsh_lab.material.critical import critical_density_at_radial_stress
+
+    out = []
+    alpha1 = bool(scene.level.options.get("alpha1_stress_term", False))
+    for stage in scene.stages:
+        xx, yy, zz = stage.controls
+        if not (xx.kind == yy.kind == "stress" and zz.kind == "strain_rate"):
+            continue
+        for sample in scene.samples:
+            s_r = xx.value if xx.value is not None else sample.spec.stress[0]
+            if critical_density_at_radial_stress(scene.params, s_r, alpha1) is None:
+                out.append(
+                    f"{stage.path} ({stage.name}), sample '{sample.spec.name}': with set "
+                    f"'{scene.params.name}' the critical state at sigma_r = {s_r / 1e3:g} kPa "
+                    "lies outside (rho_lp, rho_cp); the sample cannot reach it and will stop "
+                    "(density at rho_lp or yield surface)"
+                )
+                break
+    return out

@@ -1,0 +1,1 @@
+"""Solver stage: method registry (:mod:`.methods`) and the stage driver (:mod:`.stage`)."""

@@ -1,0 +1,80 @@
+"""Registry of integration methods (like scipy's ``integrate._ivp.ivp.METHODS``).
+
+Contract of a method entry
+--------------------------
+``factory(fun, t0, y0, t_bound, rtol, atol, jac)`` returns an object with the
+interface of :class:`scipy.integrate.OdeSolver`: ``step()``, ``status``,
+``t``, ``y``, ``t_old``, ``dense_output()``, and the counters ``nfev``,
+``njev``, ``nlu``. The stage driver (:mod:`gsh_lab.solver.stage`) owns the
+stepping loop, so events, output sampling and partial results on failure work
+the same for every method.
+
+``uses_jacobian`` says whether the method takes the analytic (complex-step)
+Jacobian; ``stiff`` whether it is meant for stiff problems.
+
+Tolerances mean accuracy of the results
+---------------------------------------
+The ``rtol``/``atol`` of a protocol are the accuracy asked of the *outputs*
+(global error, including interpolation to the output points), not the local
+error per step that ODE codes control. Each method's integrator therefore runs
+at ``safety * rtol`` and ``safety * atol``; ``safety`` is calibrated on the
+closed form [3b-6] so that the outputs meet the request to within a few
+tolerance units (``tests/test_closed_forms.py`` checks every method, at
+``rtol`` 1e-6 and 1e-8). Measured worst errors at ``safety = 1``, in
+tolerance units: LSODA 15, BDF 56, DOP853 6.5, RK45 4.1, Radau 1.2.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Method:
+    name: str
+    description: str
+    stiff: bool
+    uses_jacobian: bool
+    factory: Callable
+    safety: float = 1.0  # integrator tolerance = safety * requested tolerance
+
+
+def _scipy(name: str):
+    def factory(fun, t0, y0, t_bound, rtol, atol, jac):
+        from scipy import integrate
+
+        cls = getattr(integrate, name)
+        kwargs = {"rtol": rtol, "atol": atol}
+        if jac is not None:
+            kwargs["jac"] = jac
+        return cls(fun, t0, y0, t_bound, **kwargs)
+
+    return factory
+
+
+METHODS: dict[str, Method] = {
+    m.name: m
+    for m in [
+        Method("LSODA", "scipy LSODA: Adams/BDF switching (ODEPACK)", True, True,
+               _scipy("LSODA"), safety=0.1),
+        Method("Radau", "scipy Radau IIA, order 5, implicit", True, True, _scipy("Radau"),
+               safety=0.5),
+        Method("BDF", "scipy BDF, variable order 1-5, implicit", True, True, _scipy("BDF"),
+               safety=0.01),
+        Method("RK45", "scipy Dormand-Prince 5(4), explicit", False, False, _scipy("RK45"),
+               safety=0.2),
+        Method("DOP853", "scipy Dormand-Prince 8(5,3), explicit", False, False,
+               _scipy("DOP853"), safety=0.1),
+    ]
+}
+
+#: the method used when a protocol says ``method: auto``
+DEFAULT_METHOD = "LSODA"
+
+
+def get_method(name: str) -> Method:
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise KeyError(f"unknown method '{name}'; known: {', '.join(METHODS)}") from None

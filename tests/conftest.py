@@ -1,0 +1,69 @@
+"""Shared helpers for the test-suite."""
+
+from __future__ import annotations
+
+import textwrap
+
+import numpy as np
+import pytest
+
+from gsh_lab.lab import run_scene
+from gsh_lab.protocol.parse import parse_protocol_text
+from gsh_lab.scene.build import build_scene
+
+
+def scaled_error(y, y_ref, rtol, atol):
+    """Error in tolerance units: |y - y_ref| / (atol + rtol |y_ref|), elementwise."""
+    y, y_ref = np.asarray(y, dtype=float), np.asarray(y_ref, dtype=float)
+    return np.abs(y - y_ref) / (atol + rtol * np.abs(y_ref))
+
+
+def protocol_text(samples: str, stages: str, *, parameter_set="I", solver="", model="",
+                  overrides="") -> str:
+    """Assemble a protocol YAML from indented blocks (each block without its key)."""
+    parts = [f"name: test\nmaterial:\n  parameter_set: {parameter_set}\n"]
+    if overrides:
+        parts.append("  overrides:\n" + textwrap.indent(textwrap.dedent(overrides).strip(), "    ")
+                     + "\n")
+    if model:
+        parts.append("model:\n" + textwrap.indent(textwrap.dedent(model).strip(), "  ") + "\n")
+    if solver:
+        parts.append("solver:\n" + textwrap.indent(textwrap.dedent(solver).strip(), "  ") + "\n")
+    parts.append("samples:\n" + textwrap.indent(textwrap.dedent(samples).strip(), "  ") + "\n")
+    parts.append("stages:\n" + textwrap.indent(textwrap.dedent(stages).strip(), "  ") + "\n")
+    return "".join(parts)
+
+
+def run_text(text: str, **scene_kwargs):
+    protocol = parse_protocol_text(text, "test.yaml")
+    scene = build_scene(protocol, **scene_kwargs)
+    return run_scene(scene)
+
+
+DRAINED = """
+- name: shear
+  control:
+    axial: {{strain_rate: 1e-4 /s}}
+    radial: {{stress: hold}}
+  until:
+    - {{variable: eps_a, rises_to: {eps} }}
+  output: {{points: {points}}}
+"""
+
+
+def drained_stage(eps="25 %", points=101) -> str:
+    return DRAINED.format(eps=eps, points=points)
+
+
+def sample(name="s", x0=None, e0=None, stress="500 kPa") -> str:
+    density = f"density_ratio: {x0}" if x0 is not None else f"void_ratio: {e0}"
+    return f"{name}:\n  density: {{{density}}}\n  stress: {{isotropic: {stress}}}\n"
+
+
+@pytest.fixture(scope="session")
+def shipped_triaxial_result():
+    """The shipped drained triaxial protocol, run once at rtol = 1e-8."""
+    from gsh_lab.protocol.parse import load_protocol
+
+    scene = build_scene(load_protocol("drained_triaxial"), rtol=1e-8)
+    return run_scene(scene)
