@@ -30,6 +30,10 @@ from gsh_lab.units import format_quantity
 INCOMPLETE = "incomplete"  # ran to its time bound without meeting its until condition
 #: time bound of a stage that has only 'until' conditions [s]
 MAX_STAGE_DURATION = 1e9
+#: a stress-controlled stage stops when det(d sigmadot_S / d v_S) has fallen to this fraction
+#: of its value at the stage start: the rates needed to hold the stress are then ~1/ratio
+#: times the initial ones, i.e. the sample is at its peak (mixed control turns singular)
+SINGULAR_STIFFNESS_RATIO = 1e-3
 
 
 @dataclass
@@ -170,10 +174,13 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
             if d0 != 0.0 and math.isfinite(d0):
                 events.append(Event(
                     "stress_target_singular",
-                    lambda t_, y_, d0=d0, s=system: s.control_determinant(t_, y_) / d0,
+                    lambda t_, y_, d0=d0, s=system: s.control_determinant(t_, y_) / d0
+                    - SINGULAR_STIFFNESS_RATIO,
                     -1, "breakdown",
-                    "the stress target cannot be held: the response to the controlled rates "
-                    "became singular (a peak: the sample softens under the held stress)",
+                    "the stress target cannot be held: the tangent stiffness of the "
+                    f"stress-controlled components fell to {SINGULAR_STIFFNESS_RATIO:g} of its "
+                    "value at the stage start (a peak: beyond it the sample would soften "
+                    "under the prescribed stress)",
                 ))
         events.extend(_condition_event(c, system, params) for c in stage.until)
         if stage.duration is not None:

@@ -106,7 +106,8 @@ def parse_quantity(value: object, dimension: str, path: str | None = None) -> fl
             raise InputError(
                 f"unit '{unit}' is a {other} unit, expected a {_describe(dimension)}", path=path
             )
-    hint = get_close_matches(unit, [u for u in units if u], n=1, cutoff=0.3)
+    same_letters = [u for u in units if u and u.lower() == unit.lower()]
+    hint = same_letters or get_close_matches(unit, [u for u in units if u], n=1, cutoff=0.3)
     hint_text = f" (did you mean '{hint[0]}'?)" if hint else ""
     known = ", ".join(u for u in units if u)
     raise InputError(f"unknown unit '{unit}'{hint_text}; known: {known}", path=path)

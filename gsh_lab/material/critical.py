@@ -85,6 +85,17 @@ def critical_state(params: ParameterSet, x: float, alpha1_stress_term: bool = Fa
     return CriticalState(x, u_c, D_c, P_c, sigma_c, q_c, P_c - q_c / 3.0)
 
 
+def admissible_density_range(params: ParameterSet) -> tuple[float, float]:
+    """Densities ``x`` where the hypoplastic level is valid: ``rho_lp < rho < rho_cp``
+    and ``alpha_bar < 1`` (``alpha_bar0 r^a_alpha < 1``), slightly inset."""
+    p = params.values
+    lo = params.rho_lp_ratio
+    a0, a = p["alpha_bar0"], p["a_alpha"]
+    if a0 >= 1.0 and a > 0.0:
+        lo = max(lo, 1.0 - (1.0 / a0) ** (1.0 / a))
+    return lo * (1 + 1e-12), 1.0 - 1e-9
+
+
 def critical_density_at_radial_stress(
     params: ParameterSet, sigma_r: float, alpha1_stress_term: bool = False
 ) -> float | None:
@@ -96,8 +107,9 @@ def critical_density_at_radial_stress(
     """
     from scipy.optimize import brentq
 
-    x_lp = params.rho_lp_ratio
-    lo, hi = x_lp * (1 + 1e-12), 1.0 - 1e-9
+    lo, hi = admissible_density_range(params)
+    if lo >= hi:
+        return None
 
     def f(x):
         return math.log(critical_state(params, x, alpha1_stress_term).sigma_r_c / sigma_r)

@@ -158,7 +158,10 @@ class ParameterSet:
         for key, raw in overrides.items():
             name = canonical_name(key, source, key)
             spec = SPECS[name]
-            values[name] = parse_quantity(raw, spec.dimension, key)
+            try:
+                values[name] = parse_quantity(raw, spec.dimension, key)
+            except InputError as exc:
+                raise InputError(exc.message, source, exc.path) from None
             provenance[name] = {
                 "origin": "override",
                 "reason": f"set from {source}",

@@ -256,7 +256,7 @@ class HypoplasticLevel(ModelLevel):
             return 1.0 - density(y)
 
         def alpha_limit(y):
-            r = max(1.0 - density(y), 0.0)
+            r = max(1.0 - density(y), 1e-300)
             return 1.0 - ab0 * r**a_alpha
 
         def delta_positive(y):

@@ -135,7 +135,7 @@ def integrate_stage(
     ts = [t0]
     interpolants = []
     status, message, fired = COMPLETED, stop_message or "reached the end of the stage", None
-    n_steps = 0
+    n_steps = tiny_steps = 0
     max_res = system.residual(t0, y0)
     y_end = y0.copy()
     while solver.status == "running":
@@ -152,6 +152,15 @@ def integrate_stage(
             status, message = FAILED, f"non-finite state at t = {t_new:.6g} s"
             break
         n_steps += 1
+        if t_new - t_old <= 1e-12 * max(abs(t_new), abs(t_bound - t0)):
+            tiny_steps += 1
+            if tiny_steps >= 20:
+                status = FAILED
+                message = (f"step size collapsed at t = {t_new:.6g} s: the equations are "
+                           "singular or discontinuous there")
+                break
+        else:
+            tiny_steps = 0
         dense = solver.dense_output()
         g_new = [ev.function(t_new, y_new) for ev in events]
         hit = None
@@ -166,17 +175,20 @@ def integrate_stage(
                     )
                 if hit is None or root < hit[0]:
                     hit = (root, k)
-        interpolants.append(dense)
         if hit is not None:
             root, k = hit
             ev = events[k]
-            ts.append(root)
-            y_end = dense(root)
+            if root > ts[-1]:
+                interpolants.append(dense)
+                ts.append(root)
+                y_end = dense(root)
+            # else: the crossing sits at the previous step's end (within root tolerance)
             fired = ev.name
             status = STOPPED if ev.kind == "breakdown" else COMPLETED
             message = ev.message
             max_res = max(max_res, system.residual(root, y_end))
             break
+        interpolants.append(dense)
         ts.append(t_new)
         y_end = y_new.copy()
         res = system.residual(t_new, y_new)
