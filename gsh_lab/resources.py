@@ -9,23 +9,19 @@ that is not installed falls back to the top-level folders.
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
-_KINDS = {"protocols": "gsh_lab.protocols", "parameter_sets": "gsh_lab.parameter_sets"}
+_PACKAGE = Path(__file__).resolve().parent
 
 
 def shipped_dir(kind: str) -> Path:
     """Folder holding the shipped files of ``kind`` (``protocols`` or ``parameter_sets``)."""
-    package = _KINDS[kind]
-    try:
-        root = resources.files(package)
-        path = Path(str(root))
-        if path.is_dir():
-            return path
-    except (ModuleNotFoundError, TypeError):
-        pass
-    return Path(__file__).resolve().parent.parent / kind
+    if kind not in ("protocols", "parameter_sets"):
+        raise ValueError(f"unknown kind of shipped file: {kind!r}")
+    inside = _PACKAGE / kind  # installed: gsh_lab/protocols, gsh_lab/parameter_sets
+    if inside.is_dir():
+        return inside
+    return _PACKAGE.parent / kind  # source tree or editable install: the top-level folders
 
 
 def shipped_files(kind: str) -> dict[str, Path]:

@@ -19,14 +19,16 @@ def test_resources_are_found():
 
 
 def test_installed_package_carries_its_data():
-    """When gsh_lab is installed (not imported from the source tree), the data live inside it."""
+    """Installed (non-editable): the data live inside the package; source tree or editable
+    install: they are the top-level folders next to the package."""
     pkg = Path(gsh_lab.__file__).resolve().parent
-    if pkg.parent == ROOT and not (pkg / "protocols").exists():
-        # source tree or editable install: resources map to the top-level folders
-        assert shipped_dir("protocols") == ROOT / "protocols"
-    else:
-        assert shipped_dir("protocols").resolve() == (pkg / "protocols").resolve()
-        assert shipped_dir("parameter_sets").resolve() == (pkg / "parameter_sets").resolve()
+    for kind in ("protocols", "parameter_sets"):
+        if (pkg / kind).is_dir():
+            assert shipped_dir(kind) == pkg / kind
+        else:
+            assert shipped_dir(kind) == pkg.parent / kind
+            assert (pkg.parent / "pyproject.toml").exists()
+        assert any(shipped_dir(kind).glob("*.yaml"))
 
 
 @pytest.mark.skipif(not (ROOT / "pyproject.toml").exists(), reason="needs the source tree")
