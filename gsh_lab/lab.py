@@ -75,7 +75,7 @@ class RunResult:
 def observe(system: ElementSystem, params, t: float, y) -> dict[str, float]:
     """All scalar outputs at one state (compression-positive, SI)."""
     k = system.kernel
-    c = k.prepare(y)
+    c = k.prepare(y, system.Ta2)
     v, _, _, _ = system.solve_rates(t, y, c, guess=system._v_cache)
     s1, s2, s3 = (float(s) for s in k.stress(c))
     e1, e2, e3 = (float(e) for e in to_user(y[:3]))
@@ -164,7 +164,7 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
                 "stress_target_mismatch"))
             failed = True
             continue
-        system = ElementSystem(kernel, drives, t, settings.constraint_stabilization)
+        system = ElementSystem(kernel, drives, t, settings.constraint_stabilization, stage.T_a)
         events = [
             Event(b.name, (lambda t_, y_, f=b.function: f(y_)), -1, "breakdown", b.reason)
             for b in breakdown

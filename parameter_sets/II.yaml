@@ -33,3 +33,42 @@ parameters:
     reason: >-
       Set II describes a DEM assembly of spheres; 0.64 is the random close
       packing fraction of spheres. The paper gives no grain density.
+# Not part of the paper's set: values only the relaxational level needs
+# (note Sec. 9). They are ILLUSTRATIVE: chosen to put the regimes where the
+# paper guesses them, not fitted to any measurement. Scenes on the
+# hypoplastic level never read them.
+illustrative:
+  f0:
+    value: 1 s
+    origin: illustrative
+    reason: >-
+      Unit of T_g (f0 = sqrt(eta10/gamma10)); only lambda0 f0 is known, so
+      T_g is reported in units of f0 times 1/s (T_c = f0 |v_s| when a5 = a4).
+  R_T0:
+    value: 1e7 /s
+    origin: illustrative
+    reason: >-
+      Makes R_T T_g about 1e3 /s at a shear rate of 1e-4 /s, the order the
+      paper gives ("R_T ... of order ms or less"; the note's Sec. 6.2), so the
+      T_g transient takes about a millisecond.
+  a_b:
+    value: 0.1
+    origin: illustrative
+    reason: The paper's "a ~ 0.1, a small positive number" of Eq. 2b-5.
+  gamma0_over_gamma1:
+    value: 1e-6
+    origin: illustrative
+    reason: >-
+      Puts the quasi-elastic crossover (gamma1 T_g ~ gamma0) near shear rates
+      of 1e-6 /s; the paper expects the quasi-elastic regime "somewhere below
+      1e-5 /s".
+  T_alpha:
+    value: 1e-6
+    origin: illustrative
+    reason: The paper takes T_alpha and gamma0/gamma1 "to be of the same magnitude".
+  zeta1_over_eta1:
+    value: 0.1
+    origin: illustrative
+    reason: >-
+      Compression heats T_g "though not as effectively" as shear (after Eq.
+      2c-4); one tenth is a guess.

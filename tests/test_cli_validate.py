@@ -35,7 +35,13 @@ def test_validate_warns_where_the_critical_state_is_unstable(tmp_path):
 def test_held_stress_stage_needs_a_richer_level(tmp_path):
     text = shipped_files("protocols")["drained_triaxial"].read_text()
     p = tmp_path / "creep.yaml"
-    p.write_text(text.replace("axial: {strain_rate: 1e-4 /s}", "axial: {stress: hold}"))
+    p.write_text(text.replace("axial: {strain_rate: 1e-4 /s}", "axial: {stress: hold}")
+                 .replace("until:\n      - {variable: eps_a, rises_to: 25 %}", "duration: 10 s"))
     res = CliRunner().invoke(cli, ["validate", str(p)])
+    assert res.exit_code == 0, res.output
+    assert "model level:   relaxational" in res.output
+    assert "has no driving rate" in res.output
+    res = CliRunner().invoke(cli, ["validate", str(p), "--level", "hypoplastic"])
     assert res.exit_code == 2
-    assert "needs the relaxational level" in res.output
+    assert "creep.yaml: stages[0].control:" in res.output
+    assert "the hypoplastic level cannot describe it" in res.output

@@ -83,7 +83,7 @@ def test_project_choice_needs_a_reason(tmp_path):
                         "      packing fraction of spheres. The paper gives no grain density.\n", "")
     p = tmp_path / "noreason.yaml"
     p.write_text(text)
-    with pytest.raises(InputError, match="rho_cp_over_rho_g.reason: a project choice needs"):
+    with pytest.raises(InputError, match="rho_cp_over_rho_g.reason: a project choice value needs"):
         load_parameter_set(str(p))
 
 

@@ -38,6 +38,8 @@ class ParameterSpec:
     lower_inclusive: bool = False
     aliases: tuple[str, ...] = ()
     required: bool = True
+    #: YAML block: "parameters" (sets I-III give it) or "illustrative" (they lack it; note Sec. 9)
+    block: str = "parameters"
 
 
 SPECS: dict[str, ParameterSpec] = {
@@ -96,11 +98,41 @@ SPECS: dict[str, ParameterSpec] = {
             "maximum void ratio of the index tests (for relative density)", "-",
             lower=0.0, required=False, aliases=("e_max",),
         ),
+        # -- not in sets I-III: needed only by the relaxational and dense-flow levels --------
+        ParameterSpec(
+            "f0", "time", "f_0 = sqrt(eta_10/gamma_10)",
+            "unit of T_g: T_c = f |v_s| with f = f0 r^((a5 - a4)/2)/h", "Tcf",
+            lower=0.0, required=False, block="illustrative",
+        ),
+        ParameterSpec(
+            "R_T0", "rate", "gamma_10/(b_0 rho_cp)",
+            "T_g relaxation coefficient: R_T = R_T0 h^2 r^-(a5 + a_b) rho_cp/rho", "Tg2, Tcf",
+            lower=0.0, required=False, block="illustrative",
+        ),
+        ParameterSpec(
+            "a_b", "dimensionless", "a", "exponent of the dense term b0 (1 - rho/rho_cp)^a of b",
+            "2b-5", lower=0.0, lower_inclusive=True, required=False, block="illustrative",
+        ),
+        ParameterSpec(
+            "gamma0_over_gamma1", "dimensionless", "gamma_0/gamma_1",
+            "T_g (in its unit) below which relaxation is linear: h^2 = 1 + gamma0/(gamma1 T_g)",
+            "2c-6", lower=0.0, lower_inclusive=True, required=False, block="illustrative",
+        ),
+        ParameterSpec(
+            "T_alpha", "dimensionless", "T_alpha",
+            "T_g (in its unit) at which alpha, alpha1 are half saturated", "2c-3",
+            lower=0.0, lower_inclusive=True, required=False, block="illustrative",
+        ),
+        ParameterSpec(
+            "zeta1_over_eta1", "dimensionless", "zeta_1/eta_1",
+            "compressional relative to shear heating of T_g", "2c-4, Tg1",
+            lower=0.0, lower_inclusive=True, required=False, block="illustrative",
+        ),
     ]
 }
 
 _ALIASES = {alias: spec.name for spec in SPECS.values() for alias in spec.aliases}
-ORIGINS = ("paper", "project choice", "override", "fit")
+ORIGINS = ("paper", "project choice", "illustrative", "override", "fit")
 
 
 def canonical_name(key: str, source: str | None = None, path: str | None = None) -> str:
@@ -214,7 +246,7 @@ def _validate(values: dict[str, float], source: str) -> None:
         )
 
 
-_TOP_KEYS = {"name", "title", "citation", "compared_to", "notes", "parameters"}
+_TOP_KEYS = {"name", "title", "citation", "compared_to", "notes", "parameters", "illustrative"}
 _ENTRY_KEYS = {"value", "origin", "reason", "note"}
 
 
@@ -233,16 +265,26 @@ def parse_parameter_set(data: object, text: str, source: str) -> ParameterSet:
     params = data.get("parameters")
     if not isinstance(params, dict):
         raise InputError("missing mapping 'parameters'", source, "parameters")
+    illustrative = data.get("illustrative") or {}
+    if not isinstance(illustrative, dict):
+        raise InputError("'illustrative' must be a mapping", source, "illustrative")
     values: dict[str, float] = {}
     provenance: dict[str, dict[str, str]] = {}
-    for key, entry in params.items():
-        path = f"parameters.{key}"
+    entries = [("parameters", k, e) for k, e in params.items()]
+    entries += [("illustrative", k, e) for k, e in illustrative.items()]
+    for block, key, entry in entries:
+        path = f"{block}.{key}"
         pname = canonical_name(str(key), source, path)
         if pname in values:
             raise InputError(f"'{key}' given twice (as '{pname}')", source, path)
         spec = SPECS[pname]
+        if spec.block != block:
+            raise InputError(
+                f"'{pname}' belongs in the '{spec.block}' block", source, path
+            )
+        default_origin = "illustrative" if block == "illustrative" else "paper"
         if not isinstance(entry, dict):
-            entry = {"value": entry, "origin": "paper"}
+            entry = {"value": entry, "origin": default_origin}
         for k in entry:
             if k not in _ENTRY_KEYS:
                 raise InputError(
@@ -251,14 +293,16 @@ def parse_parameter_set(data: object, text: str, source: str) -> ParameterSet:
                 )
         if "value" not in entry:
             raise InputError("missing 'value'", source, path)
-        origin = entry.get("origin", "paper")
+        origin = entry.get("origin", default_origin)
         if origin not in ORIGINS:
             raise InputError(
                 f"origin must be one of {', '.join(ORIGINS)}, got {origin!r}", source,
                 f"{path}.origin",
             )
-        if origin == "project choice" and not entry.get("reason"):
-            raise InputError("a project choice needs a 'reason'", source, f"{path}.reason")
+        if origin in ("project choice", "illustrative") and not entry.get("reason"):
+            article = "an" if origin == "illustrative" else "a"
+            raise InputError(f"{article} {origin} value needs a 'reason'", source,
+                             f"{path}.reason")
         try:
             values[pname] = parse_quantity(entry["value"], spec.dimension, f"{path}.value")
         except InputError as exc:

@@ -5,7 +5,8 @@ richest model. See :mod:`gsh_lab.models.base` for the contract.
 """
 
 from gsh_lab.models.hypoplastic import HypoplasticLevel
+from gsh_lab.models.relaxational import RelaxationalLevel
 
-LEVELS = {HypoplasticLevel.name: HypoplasticLevel}
+LEVELS = {level.name: level for level in (HypoplasticLevel, RelaxationalLevel)}
 
-__all__ = ["LEVELS", "HypoplasticLevel"]
+__all__ = ["LEVELS", "HypoplasticLevel", "RelaxationalLevel"]

@@ -29,8 +29,9 @@ What a level provides
 What a kernel provides (the hot path; plain float arithmetic, complex-safe
 so that a complex-step Jacobian is exact to rounding)
 -------------------------------------------------------------------------
-``prepare(y) -> c``
-    Everything that depends on the state only.
+``prepare(y, Ta2=0.0) -> c``
+    Everything that depends on the state only (and on the square of the
+    ambient temperature ``T_a`` of the stage, on levels that have one).
 ``stress(c) -> [s1, s2, s3]``
     Compression-positive principal total stress [Pa].
 ``evaluate(c, v) -> (ydot, sdot, dsdot_dv)``
@@ -63,7 +64,7 @@ class BreakdownEvent:
 
 class Kernel(ABC):
     @abstractmethod
-    def prepare(self, y): ...
+    def prepare(self, y, Ta2=0.0): ...
 
     @abstractmethod
     def stress(self, c): ...
@@ -85,6 +86,14 @@ class ModelLevel(ABC):
     PARAMETERS: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, params: ParameterSet, options: Mapping[str, Any] | None = None):
+        missing = [p for p in self.PARAMETERS if p not in params.values]
+        if missing:
+            raise InputError(
+                f"model level '{self.name}' needs parameter{'s' if len(missing) > 1 else ''} "
+                f"{', '.join(missing)}, which parameter set '{params.name}' lacks (add "
+                "an 'illustrative' block to the set, or --set NAME=VALUE)",
+                path="material.parameter_set",
+            )
         self.params = params
         self.options = self.resolve_options(options or {})
 
@@ -108,7 +117,8 @@ class ModelLevel(ABC):
         return resolved
 
     @abstractmethod
-    def initial_state(self, x0: float, stress0: Sequence[float], preparation: str): ...
+    def initial_state(self, x0: float, stress0: Sequence[float], preparation: str,
+                      T_g0: float | None = None): ...
 
     @abstractmethod
     def kernel(self, x0: float) -> Kernel: ...

@@ -96,13 +96,15 @@ def _det_small(J):
 class ElementSystem:
     """Closed right-hand side, Jacobian and control diagnostics for one stage."""
 
-    def __init__(self, kernel: Kernel, drives, t_start: float, kappa: float = 0.0):
+    def __init__(self, kernel: Kernel, drives, t_start: float, kappa: float = 0.0,
+                 T_a: float = 0.0):
         if len(drives) != 3:
             raise ValueError("an element needs one drive per principal component")
         self.kernel = kernel
         self.drives = tuple(drives)
         self.t_start = float(t_start)
         self.kappa = float(kappa)
+        self.Ta2 = float(T_a) ** 2  # ambient temperature of the stage, squared
         self.S = [i for i, d in enumerate(self.drives) if d.kind == STRESS]
         # internal (tension-positive) rates of the strain-controlled components
         self._v_known = [(-d.rate if d.kind == STRAIN_RATE else 0.0) for d in self.drives]
@@ -131,7 +133,7 @@ class ElementSystem:
         """Largest relative deviation of a stress-controlled component from its target."""
         if not self.S:
             return 0.0
-        s = self.kernel.stress(self.kernel.prepare(y))
+        s = self.kernel.stress(self.kernel.prepare(y, self.Ta2))
         worst = 0.0
         for i, tgt in zip(self.S, self.target(t)):
             scale = max(abs(tgt), 1.0)
@@ -146,7 +148,7 @@ class ElementSystem:
         """
         k = self.kernel
         if c is None:
-            c = k.prepare(y)
+            c = k.prepare(y, self.Ta2)
         S = self.S
         v = list(self._v_cache if guess is None else guess)
         for i in range(3):

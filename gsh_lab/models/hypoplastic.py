@@ -34,16 +34,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import numpy as np
-
 from gsh_lab.errors import InputError
-from gsh_lab.material.elastic import stiffness_B
 from gsh_lab.material.transport import alpha_bar
 from gsh_lab.models.base import BreakdownEvent, Kernel, ModelLevel
-
-_E = math.e
-_R_MIN = 1e-12  # floor of r and (x - x_bar) when evaluating outside the density window
-_D_MIN = 1e-15  # floor of Delta when evaluating outside the elastic domain
+from gsh_lab.models.principal import (
+    common_events,
+    consolidated_state,
+    density_and_stiffness,
+    deviator,
+    elastic_strain,
+    stress_terms,
+)
 
 
 class HypoplasticKernel(Kernel):
@@ -68,55 +69,23 @@ class HypoplasticKernel(Kernel):
         self.convexity = (2.0 * p["B_over_A"]) ** 0.5
 
     # -- state-only part -------------------------------------------------
-    def prepare(self, y):
-        e1, e2, e3, u1, u2, u3 = y[0], y[1], y[2], y[3], y[4], y[5]
-        x = self.x0 * _E ** (-(e1 + e2 + e3))
-        r = 1.0 - x
-        if r.real < _R_MIN:
-            r = _R_MIN
-        xs = x - self.xb
-        if xs.real < _R_MIN:
-            xs = _R_MIN
+    def prepare(self, y, Ta2=0.0):
+        x, r, B, dlnB, A = density_and_stiffness(
+            self.x0, y[0] + y[1] + y[2], self.xb, self.nB, self.B0, self.inv_BA
+        )
+        D, d1, d2, d3, us2 = elastic_strain(y[3], y[4], y[5])
         alpha = self.ab0 * r**self.a_alpha
-        dalpha = -self.a_alpha * alpha / r  # d alpha / dx
-        lf = self.lf0 * r**self.k_lf
-        B = self.B0 * (xs / r) ** self.nB  # [2b-4]
-        dlnB = self.nB * (1.0 / xs + 1.0 / r)
-        A = B * self.inv_BA
-        D = -(u1 + u2 + u3)
-        if D.real < _D_MIN:
-            D = _D_MIN
-        m = D / 3.0
-        d1, d2, d3 = u1 + m, u2 + m, u3 + m  # u*_i
-        us2 = d1 * d1 + d2 * d2 + d3 * d3
-        sq = D**0.5
-        PD = sq * (B * D + A * us2 / (2.0 * D))  # [2b-2b]
-        tAs = 2.0 * A * sq
-        phi1, phi2, phi3 = PD - tAs * d1, PD - tAs * d2, PD - tAs * d3  # [2b-2a]
-        oma = 1.0 - alpha
-        dPD_dD = 1.5 * B * sq - A * us2 / (4.0 * D * sq)
-        Aq = A / sq
-        cxf = oma * dlnB - dalpha
         alpha1 = self.a10 * r**self.a_alpha1
-        s1, s2, s3 = oma * phi1, oma * phi2, oma * phi3  # [2c-2, 2c-2a]
-        # d sigma_i/dt = cD_i dDelta/dt + wt_i Aq sum_k u*_k du*_k/dt + diag du*_i/dt + cx_i dx/dt
-        cD1, cD2, cD3 = oma * (dPD_dD - Aq * d1), oma * (dPD_dD - Aq * d2), oma * (dPD_dD - Aq * d3)
-        wt1 = wt2 = wt3 = oma
-        diag = -oma * tAs
-        cx1, cx2, cx3 = phi1 * cxf, phi2 * cxf, phi3 * cxf
-        if self.alpha1_term:
-            dalpha1 = -self.a_alpha1 * alpha1 / r
-            s1, s2, s3 = s1 - alpha1 * d1 * PD, s2 - alpha1 * d2 * PD, s3 - alpha1 * d3 * PD
-            cD1 -= alpha1 * d1 * dPD_dD
-            cD2 -= alpha1 * d2 * dPD_dD
-            cD3 -= alpha1 * d3 * dPD_dD
-            wt1, wt2, wt3 = oma - alpha1 * d1, oma - alpha1 * d2, oma - alpha1 * d3
-            diag -= alpha1 * PD
-            g = PD * (dalpha1 + alpha1 * dlnB)
-            cx1, cx2, cx3 = cx1 - d1 * g, cx2 - d2 * g, cx3 - d3 * g
+        dalpha = -self.a_alpha * alpha / r  # d alpha / dx
+        dalpha1 = -self.a_alpha1 * alpha1 / r
+        lf = self.lf0 * r**self.k_lf
+        sigma, cD, wt, diag, cx, Aq, _, _ = stress_terms(
+            B, A, D, d1, d2, d3, us2, 1.0 - alpha, alpha1, dalpha, dalpha1, dlnB,
+            self.alpha1_term,
+        )
         return (
-            x, r, oma, alpha, alpha1, lf, lf * self.inv_ratio, D, d1, d2, d3, us2, Aq,
-            (s1, s2, s3), (cD1, cD2, cD3), (wt1, wt2, wt3), diag, (cx1, cx2, cx3),
+            x, r, 1.0 - alpha, alpha, alpha1, lf, lf * self.inv_ratio, D, d1, d2, d3, us2, Aq,
+            sigma, cD, wt, diag, cx,
         )
 
     def stress(self, c):
@@ -127,10 +96,7 @@ class HypoplasticKernel(Kernel):
         x, _r, oma, _alpha, alpha1, lf, l1f, D, d1, d2, d3, us2, Aq = c[:13]
         cD, wt, diag, cx = c[14], c[15], c[16], c[17]
         v1, v2, v3 = v[0], v[1], v[2]
-        vll = v1 + v2 + v3
-        t = vll / 3.0
-        w1, w2, w3 = v1 - t, v2 - t, v3 - t  # v*_i
-        vs = (w1 * w1 + w2 * w2 + w3 * w3) ** 0.5
+        vll, w1, w2, w3, vs = deviator(v1, v2, v3)
         lvs, l1vs = lf * vs, l1f * vs
         Ddot = -oma * vll + alpha1 * (d1 * w1 + d2 * w2 + d3 * w3) - l1vs * D  # [2c-7]
         dd1, dd2, dd3 = oma * w1 - lvs * d1, oma * w2 - lvs * d2, oma * w3 - lvs * d3  # [2c-8]
@@ -199,7 +165,8 @@ class HypoplasticLevel(ModelLevel):
     def kernel(self, x0: float) -> HypoplasticKernel:
         return HypoplasticKernel(self, x0)
 
-    def initial_state(self, x0: float, stress0: Sequence[float], preparation: str):
+    def initial_state(self, x0: float, stress0: Sequence[float], preparation: str,
+                      T_g0: float | None = None):
         """Elastic strain holding ``stress0`` (compression-positive, Pa) at density ``x0``.
 
         ``consolidated``: ``sigma0 = (1 - alpha_bar) pi(u0)`` (plus the alpha1
@@ -213,93 +180,26 @@ class HypoplasticLevel(ModelLevel):
                 "relaxational level",
                 path="preparation",
             )
-        k = self.kernel(x0)
-        s = np.asarray(stress0, dtype=float)
-        p0 = float(s.mean())
+        if T_g0:
+            raise InputError(
+                "T_g0 is not a state of the hypoplastic level (T_g = f|v_s| there); "
+                "use the relaxational level", path="T_g0",
+            )
         prm = self.params
         oma = 1.0 - alpha_bar(x0, prm["alpha_bar0"], prm["a_alpha"])
-        B = stiffness_B(x0, prm["B0"], prm["rho_bar_over_rho_cp"], prm["B_exponent"])
-        # isotropic part: (1 - alpha) B Delta^1.5 = p0  [2b-2b with u_s = 0]
-        D0 = (p0 / (oma * B)) ** (2.0 / 3.0)
-        u = np.full(3, -D0 / 3.0)
-        if np.ptp(s) > 1e-14 * p0:
-            u = _solve_elastic_strain(k, s, u)
-        y0 = np.concatenate([np.zeros(3), u])
-        c = k.prepare(y0)
-        got = np.array(k.stress(c))
-        if not np.allclose(got, s, rtol=1e-10, atol=0.0):
-            raise InputError(
-                f"no elastic state holds the initial stress {s.tolist()} Pa at "
-                f"rho/rho_cp = {x0:.6g}",
-                path="stress",
-            )
-        margin = 1.0 - math.sqrt(c[11]) / (c[7] * math.sqrt(2.0 * self.params["B_over_A"]))
-        if margin <= 0.0:
-            raise InputError(
-                "initial stress lies outside the yield (convexity) surface [2b-3]",
-                path="stress",
-            )
-        return y0
+        return consolidated_state(self.kernel(x0), x0, stress0, oma, prm, [])
 
     def breakdown_events(self, kernel: HypoplasticKernel) -> list[BreakdownEvent]:
-        x0, xb = kernel.x0, kernel.xb
-        x_lp = (9.0 * xb + 11.0) / 20.0
-        ab0, a_alpha, conv = kernel.ab0, kernel.a_alpha, kernel.convexity
-
-        def density(y):
-            return x0 * math.exp(-(y[0] + y[1] + y[2]))
-
-        def density_low(y):
-            return density(y) / x_lp - 1.0
-
-        def density_high(y):
-            return 1.0 - density(y)
+        ab0, a_alpha = kernel.ab0, kernel.a_alpha
+        x0 = kernel.x0
 
         def alpha_limit(y):
-            r = max(1.0 - density(y), 1e-300)
+            r = max(1.0 - x0 * math.exp(-(y[0] + y[1] + y[2])), 1e-300)
             return 1.0 - ab0 * r**a_alpha
 
-        def delta_positive(y):
-            return -(y[3] + y[4] + y[5])
-
-        def convexity(y):
-            D = -(y[3] + y[4] + y[5])
-            m = D / 3.0
-            us = math.sqrt((y[3] + m) ** 2 + (y[4] + m) ** 2 + (y[5] + m) ** 2)
-            return D * conv - us  # >= 0 inside the yield surface [2b-3]
-
-        return [
-            BreakdownEvent(
-                "density_below_rho_lp", density_low,
-                "density fell to rho_lp: below the random-loose density no elastic state "
-                "is stable [2b-4]",
-            ),
-            BreakdownEvent(
-                "density_at_rho_cp", density_high, "density reached rho_cp (random close packing)"
-            ),
+        return common_events(kernel) + [
             BreakdownEvent(
                 "alpha_reached_1", alpha_limit,
                 "alpha reached 1: the stress (1 - alpha) pi_ij changes sign [DD]",
-            ),
-            BreakdownEvent(
-                "Delta_vanished", delta_positive,
-                "elastic compression Delta reached 0: the sample lost all elastic stress",
-            ),
-            BreakdownEvent(
-                "yield_surface", convexity,
-                "yield (convexity) surface breached: u_s/Delta reached sqrt(2B/A) [2b-3]",
-            ),
+            )
         ]
-
-
-def _solve_elastic_strain(kernel: HypoplasticKernel, target, guess):
-    from scipy.optimize import root
-
-    scale = float(np.mean(target))
-
-    def residual(u):
-        c = kernel.prepare([0.0, 0.0, 0.0, u[0], u[1], u[2]])
-        return (np.array(kernel.stress(c)) - target) / scale
-
-    sol = root(residual, guess, method="hybr", options={"xtol": 1e-14})
-    return sol.x

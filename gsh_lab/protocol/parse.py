@@ -164,7 +164,8 @@ def _stress_state(node, path: str) -> tuple[float, float, float]:
 
 def _sample(name: str, node, path: str) -> SampleSpec:
     node = _mapping(node, path)
-    _check_keys(node, ("density", "stress", "preparation"), path, required=("density", "stress"))
+    _check_keys(node, ("density", "stress", "preparation", "T_g0"), path,
+                required=("density", "stress"))
     dnode = _mapping(node["density"], f"{path}.density")
     _check_keys(dnode, DENSITY_KINDS, f"{path}.density")
     if len(dnode) != 1:
@@ -185,7 +186,13 @@ def _sample(name: str, node, path: str) -> SampleSpec:
             f"unknown preparation {prep!r}; expected one of: {', '.join(PREPARATIONS)}",
             path=f"{path}.preparation",
         )
-    return SampleSpec(name=name, density=DensitySpec(kind, value), stress=stress, preparation=prep)
+    T_g0 = None
+    if "T_g0" in node:
+        T_g0 = parse_quantity(node["T_g0"], "dimensionless", f"{path}.T_g0")
+        if T_g0 < 0.0:
+            raise InputError(f"T_g0 must not be negative, got {T_g0:g}", path=f"{path}.T_g0")
+    return SampleSpec(name=name, density=DensitySpec(kind, value), stress=stress,
+                      preparation=prep, T_g0=T_g0)
 
 
 def _component(node, path: str) -> ComponentControl:
@@ -271,7 +278,7 @@ def _output(node, path: str) -> OutputSpec:
 def _stage(node, index: int, names: set) -> StageSpec:
     path = f"stages[{index}]"
     node = _mapping(node, path)
-    _check_keys(node, ("name", "control", "duration", "until", "output"), path,
+    _check_keys(node, ("name", "control", "duration", "until", "output", "T_a"), path,
                 required=("control",))
     name = node.get("name", f"stage{index}")
     if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
@@ -296,7 +303,10 @@ def _stage(node, index: int, names: set) -> StageSpec:
     if duration is None and not until:
         raise InputError("a stage needs a 'duration' or an 'until' condition", path=path)
     output = _output(node.get("output"), f"{path}.output")
-    return StageSpec(name, controls, duration, until, output, path)
+    T_a = parse_quantity(node.get("T_a", 0.0), "dimensionless", f"{path}.T_a")
+    if T_a < 0.0:
+        raise InputError(f"T_a must not be negative, got {T_a:g}", path=f"{path}.T_a")
+    return StageSpec(name, controls, duration, until, output, path, T_a)
 
 
 def parse_protocol_data(

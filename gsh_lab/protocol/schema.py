@@ -49,6 +49,7 @@ class SampleSpec:
     density: DensitySpec
     stress: tuple[float, float, float]  # principal xx, yy, zz [Pa], compression-positive
     preparation: str = "consolidated"
+    T_g0: float | None = None  # initial granular temperature (relaxational level), units of f0/s
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,7 @@ class StageSpec:
     until: tuple[Condition, ...]
     output: OutputSpec
     path: str  # key path, e.g. "stages[0]"
+    T_a: float = 0.0  # ambient granular temperature during the stage (vibration, tapping)
 
 
 @dataclass(frozen=True)

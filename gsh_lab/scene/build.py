@@ -8,16 +8,23 @@ inside ``(rho_lp, rho_cp)``, initial stress inside the yield surface,
 
 Model-level rule ("model no more than a scene needs")
 ------------------------------------------------------
-``model: auto`` picks the least level that covers every stage:
+``model: auto`` picks the least level that covers every stage and sample:
 
 * **hypoplastic** -- every stage is driven by a strain rate or a stress rate
-  on at least one component, there is no ambient temperature and no loading
-  device. Rate-controlled (and stress-ramped) lab tests in the hypoplastic
-  rate range.
-* a stage without any driving rate (a held stress: creep, relaxation) needs a
-  granular temperature with its own dynamics: the *relaxational* level, which
-  this version does not have yet. Such a protocol is refused with that
-  reason rather than run on a level that cannot describe it.
+  on at least one component, no stage has an ambient temperature ``T_a``, no
+  sample starts with a granular temperature of its own (``T_g0``, ``at_rest``),
+  and every imposed strain rate is in the hypoplastic range: ``f0 |rate| >=
+  100 max(T_alpha, gamma0/gamma1)`` (where ``alpha`` is saturated to 1 % and
+  ``h = 1`` to 1 %; 1e-4 /s with the illustrative values), or ``|rate| >= 1e-5 /s``
+  for a set without those values.
+* **relaxational** -- otherwise: a held stress with no driving rate (creep,
+  relaxation), any ``T_a`` (vibration, tapping), a prescribed ``T_g0`` or a
+  sample at rest, or rates below the hypoplastic range (the quasi-elastic
+  regime). ``T_g`` then has its own dynamics [Tg2].
+
+Forcing ``hypoplastic`` on a scene that needs ``T_g`` dynamics (held stress,
+``T_a``, ``T_g0``) is refused; forcing it at low rates is allowed with a warning.
+The reason for the choice is stored in the result file.
 """
 
 from __future__ import annotations
@@ -83,18 +90,51 @@ def stage_is_driven(stage: StageSpec) -> bool:
     )
 
 
-def choose_level(protocol: Protocol) -> tuple[str, str]:
-    """Apply the model-level rule (module docstring); returns ``(level, reason)``."""
+HYPOPLASTIC_MARGIN = 100.0
+QUASI_STATIC_RATE = 1e-5  # 1/s: the paper's guess for the top of the quasi-elastic regime
+
+
+def hypoplastic_min_rate(params: ParameterSet) -> float:
+    """Smallest strain rate [1/s] the hypoplastic level is trusted at (module docstring)."""
+    Ta, g, f0 = params.get("T_alpha"), params.get("gamma0_over_gamma1"), params.get("f0")
+    if Ta is None or g is None or f0 is None:
+        return QUASI_STATIC_RATE
+    return HYPOPLASTIC_MARGIN * max(Ta, g) / f0
+
+
+def level_requirements(protocol: Protocol, params: ParameterSet) -> list[tuple[str, str, bool]]:
+    """Why a scene needs more than the hypoplastic level: ``(path, reason, hard)``.
+
+    ``hard`` requirements cannot be represented on the hypoplastic level at all.
+    """
+    out = []
+    v_min = hypoplastic_min_rate(params)
     for stage in protocol.stages:
+        where = f"{stage.path} ({stage.name})"
         if not stage_is_driven(stage):
-            raise InputError(
-                "no component is driven (no strain rate or stress rate): a held-stress stage "
-                "needs the relaxational level (T_g dynamics), which this version does not have",
-                protocol.source, f"{stage.path}.control",
-            )
+            out.append((f"{stage.path}.control", f"{where} has no driving rate: a held stress "
+                        "relaxes through T_g (creep)", True))
+        if stage.T_a > 0.0:
+            out.append((f"{stage.path}.T_a", f"{where} has an ambient temperature T_a", True))
+        rates = [abs(c.value) for c in stage.controls if c.kind == "strain_rate" and c.value]
+        if rates and max(rates) < v_min:
+            out.append((f"{stage.path}.control", f"{where} strains at {max(rates):g} /s, below "
+                        f"the hypoplastic range (>= {v_min:g} /s)", False))
+    for sample in protocol.samples:
+        if sample.preparation == "at_rest" or sample.T_g0:
+            what = "at rest" if sample.preparation == "at_rest" else "with its own T_g0"
+            out.append((f"samples.{sample.name}", f"sample '{sample.name}' starts {what}", True))
+    return out
+
+
+def choose_level(protocol: Protocol, params: ParameterSet) -> tuple[str, str]:
+    """Apply the model-level rule (module docstring); returns ``(level, reason)``."""
+    needs = level_requirements(protocol, params)
+    if needs:
+        return "relaxational", "T_g dynamics needed: " + "; ".join(r for _, r, _ in needs)
     return "hypoplastic", (
-        "every stage is driven by a strain or stress rate, with no ambient temperature and "
-        "no loading device: the rate-independent hypoplastic level covers it"
+        "every stage is driven at hypoplastic rates, with no ambient temperature and no "
+        "initial T_g: the rate-independent hypoplastic level covers it"
     )
 
 
@@ -148,8 +188,9 @@ def build_scene(
         params = params.with_overrides(overrides, "command line")
 
     requested = level or protocol.model.level
+    forced_warnings = []
     if requested == "auto":
-        level_name, reason = choose_level(protocol)
+        level_name, reason = choose_level(protocol, params)
     else:
         if requested not in LEVELS:
             raise InputError(
@@ -157,8 +198,13 @@ def build_scene(
                 src if not level else "command line", "model.level" if not level else "--level",
             )
         level_name = requested
-        choose_level(protocol)  # the same coverage checks apply when forced
         reason = "requested explicitly" + (" on the command line" if level else " in the protocol")
+        if level_name == "hypoplastic":
+            for path, why, hard in level_requirements(protocol, params):
+                if hard:
+                    raise InputError(f"{why}: the hypoplastic level cannot describe it "
+                                     "(use the relaxational level)", src, path)
+                forced_warnings.append(f"{why}; the hypoplastic level is used as requested")
     try:
         model = LEVELS[level_name](params, protocol.model.options)
     except InputError as exc:
@@ -197,7 +243,7 @@ def build_scene(
                 src, dpath,
             )
         try:
-            y0 = model.initial_state(x0, spec.stress, spec.preparation)
+            y0 = model.initial_state(x0, spec.stress, spec.preparation, spec.T_g0)
         except InputError as exc:
             raise InputError(exc.message, src, f"{path}.{exc.path}" if exc.path else path) from None
         samples.append(SamplePlan(spec, x0, params.void_ratio(x0), y0))
@@ -218,6 +264,7 @@ def build_scene(
     scene = Scene(
         protocol, params, model, reason, meth, method_reason, rt, at, samples, protocol.stages
     )
+    scene.warnings.extend(forced_warnings)
     scene.warnings.extend(_critical_state_warnings(scene))
     return scene
 

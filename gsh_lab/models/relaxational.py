@@ -1,0 +1,219 @@
+"""Relaxational model level: the granular temperature ``T_g`` is a state
+(the note's Sec. 6.2; the paper's [Tg1, Tg2] and Sec. 3.4, 3.5).
+
+Equations (tension-positive strain rates ``v_i``, principal axes fixed)
+-----------------------------------------------------------------------
+* [2c-7]  ``dDelta/dt = -(1-alpha) v_ll + alpha1 u*_ij v*_ij - lambda1 T_g Delta``
+* [2c-8]  ``du*_ij/dt = (1-alpha) v*_ij - lambda T_g u*_ij``
+* [Tg2]   ``dT_g/dt = -R_T (T_g^2 - T_c^2 - T_a^2)``, with
+  ``T_c^2 = (eta1 v_s^2 + zeta1 v_ll^2)/(gamma1 h^2)`` and ``R_T = gamma1 h^2/(b rho)``;
+  multiplied out (no division by ``h``), this is
+  ``dT_g/dt = -R_T0 r^-(a5 + a_b) (rho_cp/rho) [T_g^2 + g T_g - T_a^2 (1 + g/T_g)
+  - f0^2 r^(a5 - a4) (v_s^2 + (zeta1/eta1) v_ll^2)]``, ``g = gamma0/gamma1``.
+* [2c-3]  ``alpha = alpha_bar T_g/(T_alpha + T_g)``, ``alpha1 = alpha1_bar T_g/(T_alpha + T_g)``
+* [DD]    ``lambda = lambda0 r^a3`` with ``lambda0 = (lambda0 f0)/f0``; ``lambda1 = lambda/(lambda/lambda1)``
+* stress as on the hypoplastic level, ``sigma_ij = (1 - alpha(T_g)) pi_ij`` [- alpha1 u*_ij P_Delta];
+  no kinetic pressure and no viscous stress (those are the dense-flow level).
+
+``T_g`` is measured in units of ``f0`` times 1/s (so ``T_c = f0 |v_s|`` in the
+hypoplastic limit with ``a4 = a5``). The parameters the paper's sets lack live
+in each set's ``illustrative`` block (``f0, R_T0, a_b, gamma0_over_gamma1,
+T_alpha, zeta1_over_eta1``).
+
+Stiff by nature: ``R_T T_g`` is about 1e3 /s where ``lambda T_g`` is about 1e-2 /s.
+
+Preparations: ``consolidated`` -- the sample holds ``sigma0 = (1 - alpha(T_g0)) pi(u0)``
+with the sample's ``T_g0`` (default 0); ``at_rest`` -- ``T_g0 = 0``, ``sigma0 = pi(u0)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from gsh_lab.errors import InputError
+from gsh_lab.models.base import BreakdownEvent, Kernel, ModelLevel
+from gsh_lab.models.principal import (
+    common_events,
+    consolidated_state,
+    density_and_stiffness,
+    deviator,
+    elastic_strain,
+    stress_terms,
+)
+
+_T_FLOOR = 1e-300  # T_g enters divisions (h^2 = 1 + g/T_g, T_a^2 g/T_g) only through this floor
+
+
+class RelaxationalKernel(Kernel):
+    """Hot-path evaluation of the relaxational equations for one sample."""
+
+    def __init__(self, level: RelaxationalLevel, x0: float):
+        p = level.params.values
+        self.x0 = float(x0)
+        self.B0 = p["B0"]
+        self.xb = p["rho_bar_over_rho_cp"]
+        self.nB = p["B_exponent"]
+        self.inv_BA = 1.0 / p["B_over_A"]
+        self.ab0 = p["alpha_bar0"]
+        self.a_alpha = p["a_alpha"]
+        self.a10 = p["alpha1_bar0"]
+        self.a_alpha1 = p["a_alpha1"]
+        f0 = p["f0"]
+        self.L0 = p["lambda0_sqrt_eta10_over_gamma10"] / f0  # lambda0 [1/s per unit T_g]
+        self.k_l = p["a_lambda"]
+        self.inv_ratio = 1.0 / p["lambda_over_lambda1"]
+        self.F0 = f0 * f0  # f0^2 [s^2]
+        self.k_f2 = p["a_gamma"] - p["a_eta"]
+        self.RT0 = p["R_T0"]
+        self.k_R = -(p["a_gamma"] + p["a_b"])
+        self.g01 = p["gamma0_over_gamma1"]
+        self.Talpha = p["T_alpha"]
+        self.z = p["zeta1_over_eta1"]
+        self.alpha1_term = bool(level.options["alpha1_stress_term"])
+        self.convexity = (2.0 * p["B_over_A"]) ** 0.5
+
+    def prepare(self, y, Ta2=0.0):
+        x, r, B, dlnB, A = density_and_stiffness(
+            self.x0, y[0] + y[1] + y[2], self.xb, self.nB, self.B0, self.inv_BA
+        )
+        D, d1, d2, d3, us2 = elastic_strain(y[3], y[4], y[5])
+        T = y[6]
+        Tf = T if T.real > _T_FLOOR else _T_FLOOR
+        sat = Tf / (self.Talpha + Tf)  # [2c-3]
+        dsat = self.Talpha / (self.Talpha + Tf) ** 2
+        ab = self.ab0 * r**self.a_alpha
+        a1b = self.a10 * r**self.a_alpha1
+        alpha, alpha1 = ab * sat, a1b * sat
+        dalpha_dx = -self.a_alpha * ab / r * sat
+        dalpha1_dx = -self.a_alpha1 * a1b / r * sat
+        sigma, cD, wt, diag, cx, Aq, PD, phi = stress_terms(
+            B, A, D, d1, d2, d3, us2, 1.0 - alpha, alpha1, dalpha_dx, dalpha1_dx, dlnB,
+            self.alpha1_term,
+        )
+        dalpha_dT = ab * dsat
+        cT = [-dalpha_dT * phi[0], -dalpha_dT * phi[1], -dalpha_dT * phi[2]]
+        if self.alpha1_term:
+            g = a1b * dsat * PD
+            cT = [cT[0] - g * d1, cT[1] - g * d2, cT[2] - g * d3]
+        lam = self.L0 * r**self.k_l
+        Rr = self.RT0 * r**self.k_R / x  # R_T / h^2
+        RrF = Rr * self.F0 * r**self.k_f2  # R_T f^2 (the T_c^2 source coefficient)
+        h2T2 = T * T + self.g01 * T  # h^2 T_g^2 = T_g^2 + (gamma0/gamma1) T_g
+        Tdot0 = -Rr * h2T2
+        if Ta2:
+            Tdot0 += Rr * Ta2 * (1.0 + self.g01 / Tf)  # + R_T T_a^2
+        return (
+            x, r, 1.0 - alpha, alpha, alpha1, lam * T, lam * T * self.inv_ratio, D, d1, d2, d3,
+            us2, Aq, sigma, cD, wt, diag, cx, cT, Tdot0, RrF, T,
+        )
+
+    def stress(self, c):
+        return c[13]
+
+    def evaluate(self, c, v):
+        x, _r, oma, _alpha, alpha1, lamT, lam1T, D, d1, d2, d3, _us2, Aq = c[:13]
+        cD, wt, diag, cx, cT, Tdot0, RrF = c[14], c[15], c[16], c[17], c[18], c[19], c[20]
+        v1, v2, v3 = v[0], v[1], v[2]
+        vll, w1, w2, w3, vs = deviator(v1, v2, v3)
+        z = self.z
+        Ddot = -oma * vll + alpha1 * (d1 * w1 + d2 * w2 + d3 * w3) - lam1T * D  # [2c-7]
+        dd1, dd2, dd3 = oma * w1 - lamT * d1, oma * w2 - lamT * d2, oma * w3 - lamT * d3  # [2c-8]
+        xdot = -x * vll
+        Tdot = Tdot0 + RrF * (vs * vs + z * vll * vll)  # [Tg2]
+        D3 = Ddot / 3.0
+        ydot = [v1, v2, v3, dd1 - D3, dd2 - D3, dd3 - D3, Tdot]
+        S = Aq * (d1 * dd1 + d2 * dd2 + d3 * dd3)
+        sdot = [
+            cD[0] * Ddot + wt[0] * S + diag * dd1 + cx[0] * xdot + cT[0] * Tdot,
+            cD[1] * Ddot + wt[1] * S + diag * dd2 + cx[1] * xdot + cT[1] * Tdot,
+            cD[2] * Ddot + wt[2] * S + diag * dd3 + cx[2] * xdot + cT[2] * Tdot,
+        ]
+        d = (d1, d2, d3)
+        w = (w1, w2, w3)
+        third = oma / 3.0
+        J = []
+        for i in range(3):
+            row = []
+            for j in range(3):
+                dDdot = -oma + alpha1 * d[j]
+                ddd_ij = (oma if i == j else 0.0) - third
+                dS = Aq * oma * d[j]
+                dTdot = 2.0 * RrF * (w[j] + z * vll)
+                row.append(cD[i] * dDdot + wt[i] * dS + diag * ddd_ij - cx[i] * x
+                           + cT[i] * dTdot)
+            J.append(row)
+        return ydot, sdot, J
+
+    def observe(self, c, v):
+        x, alpha, D, us2, T = c[0], c[3], c[7], c[11], c[21]
+        u_s = us2**0.5
+        return {
+            "T_g": T,
+            "alpha": alpha,
+            "density_ratio": x,
+            "Delta": D,
+            "u_s": u_s,
+            "convexity_margin": 1.0 - u_s / (D * self.convexity),
+        }
+
+
+class RelaxationalLevel(ModelLevel):
+    name = "relaxational"
+    description = (
+        "GSH with T_g as a state [Tg2]: h(T_g), alpha(T_g), alpha1(T_g), ambient T_a; "
+        "no P_T or viscous stress"
+    )
+    state_names = ("eps_1", "eps_2", "eps_3", "u_1", "u_2", "u_3", "T_g")
+    OPTIONS = {
+        "alpha1_stress_term": (
+            False,
+            "include -alpha1 u*_ij P_Delta in the deviatoric stress [2c-2a] "
+            "(the paper neglects it; with sets I-III it is not small)",
+        ),
+    }
+    PARAMETERS = (
+        "B0", "B_over_A", "rho_bar_over_rho_cp", "B_exponent", "alpha_bar0", "alpha1_bar0",
+        "lambda0_sqrt_eta10_over_gamma10", "lambda_over_lambda1", "a_alpha", "a_alpha1",
+        "a_lambda", "a_eta", "a_gamma",
+        "f0", "R_T0", "a_b", "gamma0_over_gamma1", "T_alpha", "zeta1_over_eta1",
+    )
+    PREPARATIONS = ("consolidated", "at_rest")
+
+    def kernel(self, x0: float) -> RelaxationalKernel:
+        return RelaxationalKernel(self, x0)
+
+    def initial_state(self, x0: float, stress0: Sequence[float], preparation: str,
+                      T_g0: float | None = None):
+        """Elastic strain and ``T_g`` of a sample holding ``stress0`` at density ``x0``."""
+        if preparation not in self.PREPARATIONS:
+            raise InputError(
+                f"unknown preparation '{preparation}' (available: "
+                f"{', '.join(self.PREPARATIONS)})", path="preparation",
+            )
+        T0 = float(T_g0 or 0.0)
+        if T0 < 0.0:
+            raise InputError(f"T_g0 must not be negative, got {T0:g}", path="T_g0")
+        if preparation == "at_rest" and T0 != 0.0:
+            raise InputError("a sample at rest has T_g0 = 0", path="T_g0")
+        prm = self.params.values
+        r = 1.0 - x0
+        sat = T0 / (prm["T_alpha"] + T0) if T0 > 0.0 else 0.0
+        oma = 1.0 - prm["alpha_bar0"] * r ** prm["a_alpha"] * sat
+        return consolidated_state(self.kernel(x0), x0, stress0, oma, prm, [T0])
+
+    def breakdown_events(self, kernel: RelaxationalKernel) -> list[BreakdownEvent]:
+        ab0, a_alpha, Talpha, x0 = kernel.ab0, kernel.a_alpha, kernel.Talpha, kernel.x0
+
+        def alpha_limit(y):
+            r = max(1.0 - x0 * math.exp(-(y[0] + y[1] + y[2])), 1e-300)
+            T = max(y[6], 0.0)
+            sat = T / (Talpha + T) if T > 0.0 else 0.0
+            return 1.0 - ab0 * r**a_alpha * sat
+
+        return common_events(kernel) + [
+            BreakdownEvent(
+                "alpha_reached_1", alpha_limit,
+                "alpha reached 1: the stress (1 - alpha) pi_ij changes sign [2c-3, DD]",
+            )
+        ]
