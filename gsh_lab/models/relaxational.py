@@ -11,9 +11,11 @@ Equations (tension-positive strain rates ``v_i``, principal axes fixed)
   ``dT_g/dt = -R_T0 r^-(a5 + a_b) (rho_cp/rho) [T_g^2 + g T_g - T_a^2 (1 + g/T_g)
   - f0^2 r^(a5 - a4) (v_s^2 + (zeta1/eta1) v_ll^2)]``, ``g = gamma0/gamma1``.
 * [2c-3]  ``alpha = alpha_bar T_g/(T_alpha + T_g)``, ``alpha1 = alpha1_bar T_g/(T_alpha + T_g)``
-* [DD]    ``lambda = lambda0 r^a3`` with ``lambda0 = (lambda0 f0)/f0``; ``lambda1 = lambda/(lambda/lambda1)``
-* stress as on the hypoplastic level, ``sigma_ij = (1 - alpha(T_g)) pi_ij`` [- alpha1 u*_ij P_Delta];
-  no kinetic pressure and no viscous stress (those are the dense-flow level).
+* [DD]    ``lambda = lambda0 r^a3`` with ``lambda0 = (lambda0 f0)/f0``;
+  ``lambda1 = lambda/(lambda/lambda1)``
+* stress as on the hypoplastic level, ``sigma_ij = (1 - alpha(T_g)) pi_ij``
+  [- alpha1 u*_ij P_Delta]; no kinetic pressure and no viscous stress (those
+  are the dense-flow level).
 
 ``T_g`` is measured in units of ``f0`` times 1/s (so ``T_c = f0 |v_s|`` in the
 hypoplastic limit with ``a4 = a5``). The parameters the paper's sets lack live
