@@ -152,7 +152,7 @@ def integrate_stage(
             status, message = FAILED, f"non-finite state at t = {t_new:.6g} s"
             break
         n_steps += 1
-        if t_new - t_old <= 1e-12 * max(abs(t_new), abs(t_bound - t0)):
+        if t_new - t_old <= 1e-13 * abs(t_new):  # steps at the rounding level of t
             tiny_steps += 1
             if tiny_steps >= 20:
                 status = FAILED
