@@ -103,7 +103,33 @@ def observe(system: ElementSystem, params, t: float, y) -> dict[str, float]:
     return out
 
 
+def _stationary_event(cond: Condition, system, params) -> Event:
+    """|dX/d(per)| / |X| below ``cond.value`` for every X: the derivative is taken along the
+    solution, X(y + h dy/dt) - X(y) over the same for ``per``, with h a small time step."""
+    names = cond.variables
+
+    def g(t, y):
+        ydot = system.rhs(t, y)
+        scale = np.abs(ydot[:6]).max()
+        h = 1e-7 / scale if scale > 0.0 else 1.0
+        a = observe(system, params, t, y)
+        b = observe(system, params, t + h, y + h * ydot)
+        dper = b[cond.variable] - a[cond.variable]
+        if dper == 0.0:
+            return 1.0
+        worst = max(abs((b[n] - a[n]) / dper) / max(abs(a[n]), 1e-300) for n in names)
+        return worst / cond.value - 1.0
+
+    return Event(
+        "until_stationary", g, -1, "until",
+        f"until condition met: {', '.join(names)} stationary (relative change per unit "
+        f"{cond.variable} below {cond.value:g})",
+    )
+
+
 def _condition_event(cond: Condition, system, params) -> Event:
+    if cond.kind == "stationary":
+        return _stationary_event(cond, system, params)
     direction = {"rises_to": +1, "falls_to": -1, "reaches": 0}[cond.kind]
     shown = format_quantity(cond.value, VARIABLES[cond.variable][0])
     if cond.variable == "time":
@@ -121,15 +147,28 @@ def _condition_event(cond: Condition, system, params) -> Event:
 
 def _drives(stage: StageSpec, stress_now) -> list[Drive]:
     drives = []
+    xx, _, zz = stage.controls
+    if xx.kind == "p":  # radial components adjust so that p is held and sigma_xx = sigma_yy
+        p_now = sum(stress_now) / 3.0
+        return [
+            Drive(STRESS, 0.0, 0.0, weights=(1.0, -1.0, 0.0)),
+            Drive(STRESS, 0.0, p_now if xx.value is None else xx.value,
+                  weights=(1 / 3, 1 / 3, 1 / 3)),
+            _drives_one(zz, stress_now[2]),
+        ]
+    if xx.kind == "volume":  # isochoric: radial rates -axial/2
+        return [Drive(STRAIN_RATE, rate=-zz.value / 2.0)] * 2 + [_drives_one(zz, stress_now[2])]
     for comp, ctl in enumerate(stage.controls):
-        if ctl.kind == "strain_rate":
-            drives.append(Drive(STRAIN_RATE, rate=ctl.value))
-        elif ctl.kind == "stress":
-            target = stress_now[comp] if ctl.value is None else ctl.value
-            drives.append(Drive(STRESS, rate=0.0, target=target))
-        else:  # stress_rate
-            drives.append(Drive(STRESS, rate=ctl.value, target=stress_now[comp]))
+        drives.append(_drives_one(ctl, stress_now[comp]))
     return drives
+
+
+def _drives_one(ctl, stress_now_comp) -> Drive:
+    if ctl.kind == "strain_rate":
+        return Drive(STRAIN_RATE, rate=ctl.value)
+    if ctl.kind == "stress":
+        return Drive(STRESS, rate=0.0, target=stress_now_comp if ctl.value is None else ctl.value)
+    return Drive(STRESS, rate=ctl.value, target=stress_now_comp)  # stress_rate
 
 
 def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
@@ -149,22 +188,16 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
             continue
         stress_now = [float(s) for s in kernel.stress(kernel.prepare(y))]
         drives = _drives(stage, stress_now)
-        mismatch = [
-            (comp, d.target, stress_now[comp])
-            for comp, (d, ctl) in enumerate(zip(drives, stage.controls))
-            if ctl.kind == "stress" and ctl.value is not None
-            and abs(d.target - stress_now[comp]) > 1e-6 * abs(stress_now[comp])
-        ]
-        if mismatch:
-            comp, want, have = mismatch[0]
+        system = ElementSystem(kernel, drives, t, settings.constraint_stabilization, stage.T_a)
+        if system.residual(t, y) > 1e-6:
             results.append(StageResult(
                 stage, index, STOPPED,
-                f"component {'xyz'[comp] * 2} should be held at {want:g} Pa but the sample is at "
-                f"{have:g} Pa at the stage start (use 'stress: hold' or a stress_rate stage)",
+                "a held stress target differs from the sample's stress at the stage start "
+                f"(sigma = {', '.join(f'{s / 1e3:.6g}' for s in stress_now)} kPa); use "
+                "'stress: hold' or a stress_rate stage to get there",
                 "stress_target_mismatch"))
             failed = True
             continue
-        system = ElementSystem(kernel, drives, t, settings.constraint_stabilization, stage.T_a)
         events = [
             Event(b.name, (lambda t_, y_, f=b.function: f(y_)), -1, "breakdown", b.reason)
             for b in breakdown

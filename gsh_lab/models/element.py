@@ -44,11 +44,15 @@ class Drive:
     kind : ``strain_rate`` or ``stress``
     rate : compression-positive strain rate [1/s] (strain_rate) or stress rate [Pa/s] (stress)
     target : compression-positive stress at the stage start [Pa] (stress only)
+    weights : for a stress drive, the combination ``sum_k w_k sigma_k`` it holds (default:
+        the component's own stress). ``(1/3, 1/3, 1/3)`` holds the mean stress ``p``;
+        ``(1, -1, 0)`` with target 0 keeps ``sigma_xx = sigma_yy``.
     """
 
     kind: str
     rate: float = 0.0
     target: float = 0.0
+    weights: tuple[float, float, float] | None = None
 
 
 def to_user(strain_tension_positive):
@@ -106,6 +110,11 @@ class ElementSystem:
         self.kappa = float(kappa)
         self.Ta2 = float(T_a) ** 2  # ambient temperature of the stage, squared
         self.S = [i for i, d in enumerate(self.drives) if d.kind == STRESS]
+        # the stress combination each stress drive holds (rows of the constraint matrix)
+        self.W = [
+            self.drives[i].weights or tuple(1.0 if k == i else 0.0 for k in range(3))
+            for i in self.S
+        ]
         # internal (tension-positive) rates of the strain-controlled components
         self._v_known = [(-d.rate if d.kind == STRAIN_RATE else 0.0) for d in self.drives]
         self._v_cache = self._initial_guess()
@@ -133,11 +142,12 @@ class ElementSystem:
         """Largest relative deviation of a stress-controlled component from its target."""
         if not self.S:
             return 0.0
-        s = self.kernel.stress(self.kernel.prepare(y, self.Ta2))
+        s = [a.real for a in self.kernel.stress(self.kernel.prepare(y, self.Ta2))]
+        size = max(abs(a) for a in s)
         worst = 0.0
-        for i, tgt in zip(self.S, self.target(t)):
-            scale = max(abs(tgt), 1.0)
-            worst = max(worst, abs(s[i].real - tgt) / scale)
+        for w, tgt in zip(self.W, self.target(t)):
+            held = w[0] * s[0] + w[1] * s[1] + w[2] * s[2]
+            worst = max(worst, abs(held - tgt) / max(abs(tgt), size, 1.0))
         return worst
 
     # -- rates ---------------------------------------------------------------
@@ -157,21 +167,18 @@ class ElementSystem:
         if not S:
             ydot, sdot, J = k.evaluate(c, v)
             return v, ydot, sdot, J
-        sigma = k.stress(c)
-        tau = t - self.t_start
-        goal = []
-        for i in S:
-            d = self.drives[i]
-            g = d.rate
-            if self.kappa:
-                g += self.kappa * (d.target + d.rate * tau - sigma[i])
-            goal.append(g)
+        W = self.W
+        goal = [self.drives[i].rate for i in S]
+        if self.kappa:
+            sigma = k.stress(c)
+            for n, (w, tgt) in enumerate(zip(W, self.target(t))):
+                goal[n] += self.kappa * (tgt - (w[0] * sigma[0] + w[1] * sigma[1] + w[2] * sigma[2]))
         converged = False
         for _ in range(_NEWTON_MAXITER):
             ydot, sdot, J = k.evaluate(c, v)
             self.newton_iterations += 1
-            F = [sdot[i] - gi for i, gi in zip(S, goal)]
-            Jss = [[J[i][j] for j in S] for i in S]
+            F = [w[0] * sdot[0] + w[1] * sdot[1] + w[2] * sdot[2] - g for w, g in zip(W, goal)]
+            Jss = [[w[0] * J[0][j] + w[1] * J[1][j] + w[2] * J[2][j] for j in S] for w in W]
             try:
                 dv = _solve_small(Jss, F)
             except ZeroDivisionError:
@@ -217,4 +224,5 @@ class ElementSystem:
         if not self.S:
             return 1.0
         v, _, _, J = self.solve_rates(t, y, guess=self._v_cache)
-        return _det_small([[J[i][j] for j in self.S] for i in self.S]).real
+        rows = [[w[0] * J[0][j] + w[1] * J[1][j] + w[2] * J[2][j] for j in self.S] for w in self.W]
+        return _det_small(rows).real

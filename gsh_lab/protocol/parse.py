@@ -216,13 +216,39 @@ def _component(node, path: str) -> ComponentControl:
     return ComponentControl(kind, _rate_or_pressure_rate(raw, kpath))
 
 
+RADIAL_KINDS = ("p", "volume")
+
+
+def _radial_invariant(node, path: str) -> ComponentControl | None:
+    """``radial: {p: hold | <pressure>}`` or ``radial: {volume: hold}``, else None."""
+    if not isinstance(node, dict) or not any(k in node for k in RADIAL_KINDS):
+        return None
+    _check_keys(node, (*CONTROL_KINDS, *RADIAL_KINDS), path)
+    if len(node) != 1:
+        raise InputError(f"give exactly one of {', '.join((*CONTROL_KINDS, *RADIAL_KINDS))}",
+                         path=path)
+    (kind, raw), = node.items()
+    if raw == "hold":
+        return ComponentControl(kind, None)
+    if kind == "volume":
+        raise InputError("volume takes 'hold' (the radial strain rate is then -axial/2)",
+                         path=f"{path}.{kind}")
+    value = parse_quantity(raw, "pressure", f"{path}.{kind}")
+    if not value > 0.0:
+        raise InputError(f"p must be positive (compression), got {value:g} Pa",
+                         path=f"{path}.{kind}")
+    return ComponentControl(kind, value)
+
+
 def _controls(node, path: str):
     node = _mapping(node, path)
     _check_keys(node, ("axial", "radial", "xx", "yy", "zz"), path)
     assigned: dict[str, tuple[ComponentControl, str]] = {}
     for key, sub in node.items():
         targets = {"axial": ("zz",), "radial": ("xx", "yy")}.get(key, (key,))
-        ctl = _component(sub, f"{path}.{key}")
+        ctl = _radial_invariant(sub, f"{path}.{key}") if key == "radial" else None
+        if ctl is None:
+            ctl = _component(sub, f"{path}.{key}")
         for comp in targets:
             if comp in assigned:
                 raise InputError(
@@ -236,20 +262,40 @@ def _controls(node, path: str):
                 f"component {comp} has no control (give axial + radial, or xx, yy and zz)",
                 path=path,
             )
-    return tuple(assigned[c][0] for c in ("xx", "yy", "zz"))
+    controls = tuple(assigned[c][0] for c in ("xx", "yy", "zz"))
+    if controls[0].kind == "volume" and controls[2].kind != "strain_rate":
+        raise InputError("radial volume: hold needs a strain-rate controlled axial component",
+                         path=f"{path}.radial")
+    return controls
 
 
-def _condition(node, path: str) -> Condition:
-    node = _mapping(node, path)
-    _check_keys(node, ("variable", *CONDITION_KINDS), path, required=("variable",))
-    var = node["variable"]
+def _variable(var, path: str) -> str:
     if var not in VARIABLES:
         hint = get_close_matches(str(var), list(VARIABLES), n=1, cutoff=0.6)
         hint_text = f" (did you mean '{hint[0]}'?)" if hint else ""
         raise InputError(
-            f"unknown variable {var!r}{hint_text}; known: {', '.join(VARIABLES)}",
-            path=f"{path}.variable",
+            f"unknown variable {var!r}{hint_text}; known: {', '.join(VARIABLES)}", path=path
         )
+    return var
+
+
+def _condition(node, path: str) -> Condition:
+    node = _mapping(node, path)
+    if "stationary" in node:
+        _check_keys(node, ("stationary", "per", "below"), path,
+                    required=("stationary", "per", "below"))
+        names = node["stationary"]
+        names = [names] if isinstance(names, str) else names
+        if not isinstance(names, list) or not names:
+            raise InputError("expected a variable name or a list of them",
+                             path=f"{path}.stationary")
+        names = tuple(_variable(v, f"{path}.stationary[{i}]") for i, v in enumerate(names))
+        per = _variable(node["per"], f"{path}.per")
+        tol = _positive(parse_quantity(node["below"], "dimensionless", f"{path}.below"),
+                        f"{path}.below", "tolerance")
+        return Condition(per, "stationary", tol, names)
+    _check_keys(node, ("variable", *CONDITION_KINDS), path, required=("variable",))
+    var = _variable(node["variable"], f"{path}.variable")
     kinds = [k for k in CONDITION_KINDS if k in node]
     if len(kinds) != 1:
         raise InputError(f"give exactly one of {', '.join(CONDITION_KINDS)}", path=path)
@@ -275,8 +321,28 @@ def _output(node, path: str) -> OutputSpec:
     return OutputSpec(points=points)
 
 
-def _stage(node, index: int, names: set) -> StageSpec:
-    path = f"stages[{index}]"
+def _stages(nodes, path: str, names: set, suffix: str = "") -> list[StageSpec]:
+    """Flatten a stage list; ``{repeat: N, stages: [...]}`` blocks repeat their stages N
+    times, the k-th copy's names getting the suffix ``_k`` (nested blocks: ``_k_j``)."""
+    if not isinstance(nodes, list) or not nodes:
+        raise InputError("expected a non-empty list of stages", path=path)
+    out: list[StageSpec] = []
+    for i, node in enumerate(nodes):
+        here = f"{path}[{i}]"
+        if isinstance(node, dict) and "repeat" in node:
+            _check_keys(node, ("repeat", "stages"), here, required=("repeat", "stages"))
+            n = node["repeat"]
+            if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+                raise InputError(f"repeat must be a positive integer, got {n!r}",
+                                 path=f"{here}.repeat")
+            for k in range(1, n + 1):
+                out.extend(_stages(node["stages"], f"{here}.stages", names, f"{suffix}_{k}"))
+        else:
+            out.append(_stage(node, here, names, suffix, len(out)))
+    return out
+
+
+def _stage(node, path: str, names: set, suffix: str = "", index: int = 0) -> StageSpec:
     node = _mapping(node, path)
     _check_keys(node, ("name", "control", "duration", "until", "output", "T_a"), path,
                 required=("control",))
@@ -285,6 +351,7 @@ def _stage(node, index: int, names: set) -> StageSpec:
         raise InputError(
             f"stage name must be letters, digits, '_' or '-', got {name!r}", path=f"{path}.name"
         )
+    name += suffix
     if name in names:
         raise InputError(f"duplicate stage name {name!r}", path=f"{path}.name")
     names.add(name)
@@ -338,11 +405,7 @@ def parse_protocol_data(
                     path=f"samples.{sname}",
                 )
             samples.append(_sample(sname, snode, f"samples.{sname}"))
-        stages_node = data["stages"]
-        if not isinstance(stages_node, list) or not stages_node:
-            raise InputError("expected a non-empty list of stages", path="stages")
-        names: set = set()
-        stages = tuple(_stage(s, i, names) for i, s in enumerate(stages_node))
+        stages = tuple(_stages(data["stages"], "stages", set()))
     except InputError as exc:
         raise InputError(exc.message, source, exc.path) from None
     return Protocol(

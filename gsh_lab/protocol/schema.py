@@ -63,11 +63,14 @@ class ComponentControl:
 
 @dataclass(frozen=True)
 class Condition:
-    """``variable`` crossing ``value``: ``rises_to``, ``falls_to`` or ``reaches``."""
+    """``variable`` crossing ``value``: ``rises_to``, ``falls_to`` or ``reaches``; or
+    ``kind == "stationary"``: every variable of ``variables`` changes, per unit of
+    ``variable`` (e.g. ``eps_a``), by less than ``value`` times its own size."""
 
     variable: str
     kind: str
     value: float
+    variables: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
