@@ -172,7 +172,8 @@ class ElementSystem:
         if self.kappa:
             sigma = k.stress(c)
             for n, (w, tgt) in enumerate(zip(W, self.target(t))):
-                goal[n] += self.kappa * (tgt - (w[0] * sigma[0] + w[1] * sigma[1] + w[2] * sigma[2]))
+                held = w[0] * sigma[0] + w[1] * sigma[1] + w[2] * sigma[2]
+                goal[n] += self.kappa * (tgt - held)
         converged = False
         for _ in range(_NEWTON_MAXITER):
             ydot, sdot, J = k.evaluate(c, v)
