@@ -24,7 +24,7 @@ from gsh_lab.models.element import STRAIN_RATE, STRESS, Drive, ElementSystem, to
 from gsh_lab.observables import VARIABLES
 from gsh_lab.protocol.schema import Condition, StageSpec
 from gsh_lab.scene.build import SamplePlan, Scene
-from gsh_lab.solver.stage import COMPLETED, SKIPPED, STOPPED, Event, integrate_stage
+from gsh_lab.solver.stage import COMPLETED, FAILED, SKIPPED, STOPPED, Event, integrate_stage
 from gsh_lab.units import format_quantity
 
 INCOMPLETE = "incomplete"  # ran to its time bound without meeting its until condition
@@ -220,10 +220,16 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
             t_bound, end_msg = t + stage.duration, "reached the stage duration"
         else:
             t_bound, end_msg = t + MAX_STAGE_DURATION, "reached the time bound"
-        integ = integrate_stage(
-            system, y, t, t_bound, scene.method, scene.rtol, scene.atol, events,
-            max_steps=settings.max_steps, stop_message=end_msg,
-        )
+        try:
+            integ = integrate_stage(
+                system, y, t, t_bound, scene.method, scene.rtol, scene.atol, events,
+                max_steps=settings.max_steps, stop_message=end_msg,
+            )
+        except (ArithmeticError, ValueError) as exc:  # a safety net: report, never crash
+            results.append(StageResult(
+                stage, index, FAILED, f"numerical error at the stage start: {exc}", None))
+            failed = True
+            continue
         status, message = integ.status, integ.message
         if status == COMPLETED and integ.event is None and stage.duration is None:
             status = INCOMPLETE

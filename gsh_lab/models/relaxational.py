@@ -82,8 +82,11 @@ class RelaxationalKernel(Kernel):
         D, d1, d2, d3, us2 = elastic_strain(y[3], y[4], y[5])
         T = y[6]
         Tf = T if T.real > _T_FLOOR else _T_FLOOR
-        sat = Tf / (self.Talpha + Tf)  # [2c-3]
-        dsat = self.Talpha / (self.Talpha + Tf) ** 2
+        if self.Talpha:
+            sat = Tf / (self.Talpha + Tf)  # [2c-3]
+            dsat = self.Talpha / (self.Talpha + Tf) ** 2
+        else:  # T_alpha = 0: alpha saturated at any T_g > 0
+            sat, dsat = 1.0, 0.0
         ab = self.ab0 * r**self.a_alpha
         a1b = self.a10 * r**self.a_alpha1
         alpha, alpha1 = ab * sat, a1b * sat

@@ -1,0 +1,113 @@
+"""Every shipped protocol runs and shows the signature its header promises."""
+
+import math
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from conftest import scaled_error
+from gsh_lab.lab import run_scene
+from gsh_lab.material.critical import (
+    approach_at_constant_density,
+    coefficients,
+    critical_density_at_radial_stress,
+    critical_state,
+)
+from gsh_lab.protocol.parse import load_protocol
+from gsh_lab.resources import shipped_files
+from gsh_lab.scene.build import build_scene
+
+
+@lru_cache(maxsize=None)
+def run(name):
+    result = run_scene(build_scene(load_protocol(name)))
+    return result
+
+
+def stages_of(result, sample=None):
+    s = result.samples[0] if sample is None else next(
+        s for s in result.samples if s.plan.spec.name == sample)
+    return s.stages
+
+
+def test_every_shipped_protocol_has_a_header_naming_paper_and_signature():
+    for name, path in shipped_files("protocols").items():
+        head = path.read_text().split("\nname:")[0]
+        assert "Paper:" in head, name
+        assert "signature" in head.lower(), name
+
+
+@pytest.mark.parametrize("name", ["approach_critical_set_II", "approach_critical_set_III"])
+def test_fig3_signatures_sets_II_III(name):
+    result = run(name)
+    assert result.ok
+    dense = stages_of(result, "dense")[0].data
+    loose = stages_of(result, "loose")[0].data
+    i = int(np.argmax(dense["q"]))
+    assert 0.005 < dense["eps_a"][i] < 0.2 and dense["q"][-1] < 0.9 * dense["q"][i]
+    assert dense["eps_v"][-1] < 0.0  # dilation
+    assert np.all(np.diff(loose["q"]) > 0) and np.all(np.diff(loose["eps_v"]) > 0)
+    params = result.scene.params
+    e_c = params.void_ratio(critical_density_at_radial_stress(params, 1e5))
+    assert dense["void_ratio"][0] < e_c < loose["void_ratio"][0]
+    assert abs(dense["void_ratio"][-1] - e_c) < abs(dense["void_ratio"][0] - e_c)
+    assert abs(loose["void_ratio"][-1] - e_c) < abs(loose["void_ratio"][0] - e_c)
+
+
+def test_approach_at_constant_density_3b6():
+    result = run("approach_constant_density")
+    assert result.ok
+    params = result.scene.params
+    cs = critical_state(params, 0.9)
+    ends = []
+    for sample in ("low", "high"):
+        d = stages_of(result, sample)[0].data
+        eps_s = math.sqrt(1.5) * 1e-4 * d["time"]
+        u_ref, D_ref = approach_at_constant_density(params, 0.9, d["Delta"][0], eps_s)
+        for got, ref in ((d["u_s"], u_ref), (d["Delta"], D_ref)):
+            assert scaled_error(got, ref, result.scene.rtol, result.scene.atol).max() < 5
+        ends.append((d["Delta"][0], d["p"][-1], d["sigma_s"][-1]))
+    (D_low, p_low, s_low), (D_high, p_high, s_high) = ends
+    assert D_low < cs.Delta_c < D_high  # approached from below and from above
+    assert p_low == pytest.approx(cs.P_c, rel=1e-4) and p_high == pytest.approx(cs.P_c, rel=1e-4)
+    assert s_low == pytest.approx(cs.sigma_c, rel=1e-4)
+
+
+def test_load_unload_cycles_3b2_3b3():
+    result = run("load_unload_cycles")
+    assert result.ok
+    c = coefficients(result.scene.params, 0.9)
+    n = np.array([0.5, 0.5, -1.0]) / math.sqrt(1.5)  # loading direction of v*_ij
+    slopes_at = []  # (|slope| at the start, |slope| at the end) of every stage
+    for st in stages_of(result):
+        sign = 1.0 if st.spec.name.startswith(("load", "reload")) else -1.0
+        u = -np.einsum("nii,i->n", st.data["elastic_strain"], n)
+        eps_s = math.sqrt(1.5) * 1e-4 * (st.data["time"] - st.data["time"][0])
+        slope = np.gradient(u, eps_s)
+        expected = sign * (1 - c.alpha) - c.lambda_f * u
+        assert np.allclose(slope[2:-2], expected[2:-2], rtol=3e-3, atol=1e-4 * (1 - c.alpha))
+        slopes_at.append((abs(expected[0]), abs(expected[-1])))
+    # at every reversal the new branch starts steeper than (1 - alpha), the old one ended
+    # flatter: the path does not back-trace
+    for (_, end_before), (start_after, _) in zip(slopes_at, slopes_at[1:]):
+        assert start_after > (1 - c.alpha) > end_before
+    # the loops converge onto a steady cycle: the change per cycle shrinks geometrically
+    q_ends = [st.data["q"][-1] for st in stages_of(result) if "load" in st.spec.name
+              and not st.spec.name.startswith("unload")]
+    changes = np.abs(np.diff(q_ends))
+    assert np.all(changes[1:] < 0.6 * changes[:-1]), q_ends
+
+
+def test_vibration_suppresses_the_critical_stress_3b8():
+    result = run("vibration_critical_state")
+    assert result.ok and result.scene.level.name == "relaxational"
+    sig = {st.spec.name: st.data["sigma_s"][-1] for st in stages_of(result)}
+    T_g = {st.spec.name: st.data["T_g"][-1] for st in stages_of(result)}
+    T_c = 1.2247e-4
+    base = sig["shear"]
+    assert sig["vibrate"] / base == pytest.approx(1 / 2, rel=1e-4)
+    assert sig["vibrate_harder"] / base == pytest.approx(1 / 5, rel=1e-4)
+    assert sig["faster"] / base == pytest.approx(1 / 2, rel=1e-4)  # T_c doubled: 1/(1 + 1)
+    assert sig["quiet"] / base == pytest.approx(1.0, rel=1e-4)
+    assert T_g["vibrate"] == pytest.approx(math.sqrt(2) * T_c, rel=1e-4)
