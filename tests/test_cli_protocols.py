@@ -6,7 +6,8 @@ from gsh_lab.cli import cli
 def test_protocols_list_and_show():
     res = CliRunner().invoke(cli, ["protocols", "list"])
     assert res.exit_code == 0
-    assert res.output.startswith("drained_triaxial")
+    names = [ln.split()[0] for ln in res.output.splitlines()]
+    assert "drained_triaxial" in names and names == sorted(names)
     res = CliRunner().invoke(cli, ["protocols", "show", "drained_triaxial"])
     assert res.exit_code == 0 and "stages:" in res.output
     res = CliRunner().invoke(cli, ["protocols", "show", "nope"])

@@ -1,7 +1,7 @@
 """Every shipped protocol runs and shows the signature its header promises."""
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -19,7 +19,7 @@ from gsh_lab.resources import shipped_files
 from gsh_lab.scene.build import build_scene
 
 
-@lru_cache(maxsize=None)
+@cache
 def run(name):
     result = run_scene(build_scene(load_protocol(name)))
     return result
