@@ -198,9 +198,11 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
                 "stress_target_mismatch"))
             failed = True
             continue
+        rates = [abs(c.value) for c in stage.controls if c.kind == "strain_rate" and c.value]
+        stage_breakdown = level.stage_events(kernel, y, max(rates, default=0.0), stage.T_a)
         events = [
             Event(b.name, (lambda t_, y_, f=b.function: f(y_)), -1, "breakdown", b.reason)
-            for b in breakdown
+            for b in breakdown + stage_breakdown
         ]
         if system.S:
             d0 = system.control_determinant(t, y)
@@ -235,7 +237,7 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
             status = INCOMPLETE
             message = (f"until condition not met within {MAX_STAGE_DURATION:g} s "
                        f"(the stage's time bound)")
-        t_out, y_out = integ.sample(stage.output.points, stage.output.every)
+        t_out, y_out = integ.sample(stage.output.points, stage.output.every, stage.output.log_from)
         data = _collect(system, params, t_out, y_out)
         stats = {
             "nfev": integ.nfev, "njev": integ.njev, "nlu": integ.nlu, "n_steps": integ.n_steps,

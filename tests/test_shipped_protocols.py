@@ -111,3 +111,48 @@ def test_vibration_suppresses_the_critical_stress_3b8():
     assert sig["faster"] / base == pytest.approx(1 / 2, rel=1e-4)  # T_c doubled: 1/(1 + 1)
     assert sig["quiet"] / base == pytest.approx(1.0, rel=1e-4)
     assert T_g["vibrate"] == pytest.approx(math.sqrt(2) * T_c, rel=1e-4)
+
+
+def _loglog_slope(t, y):
+    return np.gradient(np.log(y), np.log(t))
+
+
+def test_creep_long_lived_temperature_3b10_3b12():
+    result = run("creep")
+    assert result.ok and result.scene.level.name == "relaxational"
+    holds = [st for st in stages_of(result) if st.spec.name.startswith("hold")]
+    plateaus = []
+    for st in holds:
+        d = st.data
+        t = d["time"][1:] - d["time"][0]
+        T = d["T_g"][1:]
+        Tt = T * t
+        k = int(np.argmax(Tt))
+        assert 0 < k < len(t) - 1  # interior: algebraic decay sets in, then the cut-off
+        plateaus.append(Tt[k])
+        # algebraic regime: T_g t stays within 25 % of 1/r_T for at least half a decade
+        flat = t[Tt > 0.75 * Tt[k]]
+        assert flat[-1] / flat[0] > 10**0.5
+        # exponential cut-off once gamma1 T_g ~ gamma0: the decay becomes much faster than 1/t
+        late = (T > 0) & (T < 1e-2 * result.scene.params["gamma0_over_gamma1"])
+        assert late.any() and _loglog_slope(t, np.maximum(T, 1e-300))[late].max() < -3
+        # the strain grows about logarithmically in the algebraic regime, then stops
+        eps = d["eps_q"][1:] - d["eps_q"][0]
+        assert np.all(np.diff(eps) >= -1e-15)
+        i1, i2 = np.searchsorted(t, [flat[0], flat[-1]])
+        assert eps[i2] > 1.5 * eps[i1]
+        assert eps[-1] - eps[np.searchsorted(t, 10 * flat[-1])] < 0.05 * eps[-1]
+    # nearer the critical stress the relaxation is slower (smaller r_T) [3b-12]
+    assert plateaus[1] > 1.3 * plateaus[0]
+
+
+def test_metastability_above_the_critical_stress():
+    result = run("metastability")
+    hot = stages_of(result, "hot")[0]
+    cold = stages_of(result, "cold")[0]
+    assert hot.status == "stopped" and hot.event == "T_g_runaway", hot.message
+    assert hot.data["T_g"][-1] > 100 * hot.data["T_g"][0]
+    assert np.all(np.diff(hot.data["T_g"]) > 0)  # it only grows
+    assert cold.ok, cold.message
+    assert cold.data["T_g"][-1] < 0.1 * cold.data["T_g"][0]
+    assert abs(cold.data["eps_q"][-1]) < 1e-6 < abs(hot.data["eps_q"][-1])

@@ -125,3 +125,9 @@ class ModelLevel(ABC):
 
     @abstractmethod
     def breakdown_events(self, kernel: Kernel) -> list[BreakdownEvent]: ...
+
+    def stage_events(self, kernel: Kernel, y0, rate_scale: float, T_a: float
+                     ) -> list[BreakdownEvent]:
+        """Breakdown events that depend on the stage (its start state ``y0``, the largest
+        imposed strain rate ``rate_scale`` [1/s], its ambient temperature ``T_a``)."""
+        return []

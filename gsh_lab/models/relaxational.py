@@ -154,7 +154,7 @@ class RelaxationalKernel(Kernel):
         x, alpha, D, us2, T = c[0], c[3], c[7], c[11], c[21]
         u_s = us2**0.5
         return {
-            "T_g": T,
+            "T_g": T if T > 0.0 else 0.0,  # the integrator may leave it a few atol below 0
             "alpha": alpha,
             "density_ratio": x,
             "Delta": D,
@@ -222,3 +222,22 @@ class RelaxationalLevel(ModelLevel):
                 "alpha reached 1: the stress (1 - alpha) pi_ij changes sign [2c-3, DD]",
             )
         ]
+
+    #: T_g may grow to this multiple of its natural scale in a stage before it counts as runaway
+    RUNAWAY_FACTOR = 1e3
+
+    def stage_events(self, kernel, y0, rate_scale, T_a):
+        """``T_g`` runaway: above the critical shear stress a held stress makes
+        ``r_T = R_T (1 - u_s^2/u_c^2)`` negative and ``T_g`` blows up in finite time."""
+        scale = max(float(y0[6]), self.params["f0"] * rate_scale, T_a, 1e-300)
+        limit = self.RUNAWAY_FACTOR * scale
+
+        def runaway(y):
+            return 1.0 - y[6] / limit
+
+        return [BreakdownEvent(
+            "T_g_runaway", runaway,
+            f"T_g ran away (grew past {self.RUNAWAY_FACTOR:g} times its scale at the stage "
+            "start): the held shear stress exceeds the critical one and the sample fails "
+            "(r_T < 0 in [3b-9])",
+        )]

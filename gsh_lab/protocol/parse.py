@@ -308,9 +308,12 @@ def _output(node, path: str) -> OutputSpec:
     if node is None:
         return OutputSpec()
     node = _mapping(node, path)
-    _check_keys(node, ("points", "every"), path)
+    _check_keys(node, ("points", "every", "log_from"), path)
     if "points" in node and "every" in node:
         raise InputError("give either 'points' or 'every', not both", path=path)
+    if "log_from" in node and "every" in node:
+        raise InputError("'log_from' spaces 'points' logarithmically; it excludes 'every'",
+                         path=path)
     if "every" in node:
         every = _positive(parse_quantity(node["every"], "time", f"{path}.every"), f"{path}.every",
                           "output spacing")
@@ -318,7 +321,11 @@ def _output(node, path: str) -> OutputSpec:
     points = node.get("points", 201)
     if not isinstance(points, int) or isinstance(points, bool) or points < 2:
         raise InputError(f"points must be an integer >= 2, got {points!r}", path=f"{path}.points")
-    return OutputSpec(points=points)
+    log_from = None
+    if "log_from" in node:
+        log_from = _positive(parse_quantity(node["log_from"], "time", f"{path}.log_from"),
+                             f"{path}.log_from", "log_from")
+    return OutputSpec(points=points, log_from=log_from)
 
 
 def _stages(nodes, path: str, names: set, suffix: str = "") -> list[StageSpec]:

@@ -77,6 +77,7 @@ class Condition:
 class OutputSpec:
     points: int | None = 201
     every: float | None = None  # s
+    log_from: float | None = None  # s after the stage start: log-spaced output from there
 
 
 @dataclass(frozen=True)

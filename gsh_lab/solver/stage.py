@@ -63,12 +63,18 @@ class StageIntegration:
     max_residual: float = 0.0
     stats: dict = field(default_factory=dict)
 
-    def sample(self, points: int | None = None, every: float | None = None):
-        """Output times and states: ``points`` evenly spaced, or a spacing ``every`` [s]."""
+    def sample(self, points: int | None = None, every: float | None = None,
+               log_from: float | None = None):
+        """Output times and states: ``points`` evenly spaced, or a spacing ``every`` [s], or
+        ``points`` spaced logarithmically from ``log_from`` [s] after the start (plus the start)."""
         t0, t1 = self.t_start, self.t_end
         if self.solution is None or t1 <= t0:
             return np.array([t0]), self.y_end[:, None].copy()
-        if every is not None:
+        if log_from is not None and log_from < t1 - t0:
+            n = max(int(points or 2), 3)
+            t = np.concatenate([[t0], t0 + np.geomspace(log_from, t1 - t0, n - 1)])
+            t[-1] = t1
+        elif every is not None:
             t = np.arange(t0, t1, every)
             if t1 - t[-1] > 1e-9 * every:
                 t = np.append(t, t1)
