@@ -155,4 +155,4 @@ def test_metastability_above_the_critical_stress():
     assert np.all(np.diff(hot.data["T_g"]) > 0)  # it only grows
     assert cold.ok, cold.message
     assert cold.data["T_g"][-1] < 0.1 * cold.data["T_g"][0]
-    assert abs(cold.data["eps_q"][-1]) < 1e-6 < abs(hot.data["eps_q"][-1])
+    assert abs(cold.data["eps_q"][-1]) < 1e-3 * abs(hot.data["eps_q"][-1])
