@@ -189,7 +189,7 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
         stress_now = [float(s) for s in kernel.stress(kernel.prepare(y))]
         drives = _drives(stage, stress_now)
         system = ElementSystem(kernel, drives, t, settings.constraint_stabilization, stage.T_a)
-        if system.residual(t, y) > 1e-6:
+        if system.residual(t, y) > max(1e-6, 10.0 * scene.rtol):
             results.append(StageResult(
                 stage, index, STOPPED,
                 "a held stress target differs from the sample's stress at the stage start "
@@ -226,6 +226,7 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
             integ = integrate_stage(
                 system, y, t, t_bound, scene.method, scene.rtol, scene.atol, events,
                 max_steps=settings.max_steps, stop_message=end_msg,
+                residual_limit=max(1e-3, 10.0 * scene.rtol),
             )
         except (ArithmeticError, ValueError) as exc:  # a safety net: report, never crash
             results.append(StageResult(

@@ -20,6 +20,7 @@ stress or a rate without a unit is an error, not an assumption.
 
 from __future__ import annotations
 
+import math
 import re
 from difflib import get_close_matches
 
@@ -75,7 +76,7 @@ def parse_quantity(value: object, dimension: str, path: str | None = None) -> fl
                 f"missing unit: expected a {_describe(dimension)} such as '{_example(dimension)}'",
                 path=path,
             )
-        return float(value)
+        return _finite(float(value), value, path)
     if not isinstance(value, str):
         raise InputError(f"expected a {_describe(dimension)}, got {value!r}", path=path)
     if dimension == "dimensionless":
@@ -84,7 +85,7 @@ def parse_quantity(value: object, dimension: str, path: str | None = None) -> fl
             den = float(m.group(2))
             if den == 0.0:
                 raise InputError(f"division by zero in {value!r}", path=path)
-            return float(m.group(1)) / den
+            return _finite(float(m.group(1)) / den, value, path)
     m = _QUANTITY.match(value)
     if not m:
         raise InputError(
@@ -94,7 +95,7 @@ def parse_quantity(value: object, dimension: str, path: str | None = None) -> fl
         )
     number, unit = float(m.group(1)), m.group(2)
     if unit in units:
-        return number * units[unit]
+        return _finite(number * units[unit], value, path)
     if unit == "":
         raise InputError(
             f"missing unit in {value!r}: expected a {_describe(dimension)} "
@@ -111,6 +112,12 @@ def parse_quantity(value: object, dimension: str, path: str | None = None) -> fl
     hint_text = f" (did you mean '{hint[0]}'?)" if hint else ""
     known = ", ".join(u for u in units if u)
     raise InputError(f"unknown unit '{unit}'{hint_text}; known: {known}", path=path)
+
+
+def _finite(x: float, raw, path) -> float:
+    if not math.isfinite(x):
+        raise InputError(f"{raw!r} is not a finite number", path=path)
+    return x
 
 
 def _describe(dimension: str) -> str:

@@ -23,6 +23,9 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool
     mapping = {}
     for key_node, value_node in node.value:
         key = loader.construct_object(key_node, deep=deep)
+        if not isinstance(key, (str, int, float, bool)) and key is not None:
+            line = key_node.start_mark.line + 1
+            raise InputError(f"line {line}: a key must be a plain name, got {key!r}")
         if key in mapping:
             line = key_node.start_mark.line + 1
             raise InputError(f"line {line}: duplicate key {key!r}")

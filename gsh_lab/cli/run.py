@@ -59,6 +59,10 @@ def run(protocol, output, parameter_set, set_values, plot_path, level, method, r
 
     _check_output(output, overwrite, "output")
     _check_output(plot_path, overwrite, "plot")
+    if plot_path is not None and plot_path.resolve() == output.resolve():
+        fail_input(f"{plot_path}: --plot and -o name the same file")
+    if plot_path is not None and plot_path.suffix.lower() not in (".png", ".pdf", ".svg"):
+        fail_input(f"{plot_path}: --plot needs a .png, .pdf or .svg file name")
     prot = load_protocol(protocol)
     scene = build_scene(prot, parameter_set, parse_set_options(set_values), level, method, rtol)
     for w in scene.warnings:

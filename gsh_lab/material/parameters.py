@@ -203,7 +203,8 @@ class ParameterSet:
         try:
             _validate(values, source)
         except InputError as exc:
-            raise InputError(exc.message, source, exc.path) from None
+            path = exc.path.removeprefix("parameters.") if exc.path else exc.path
+            raise InputError(exc.message, source, path) from None
         return ParameterSet(self.name, self.source, values, provenance, dict(self.meta), self.text)
 
     def to_json(self) -> str:

@@ -121,16 +121,17 @@ class ElementSystem:
         self.newton_failures = 0
         self.newton_iterations = 0
         self.rhs_calls = 0
+        self.converged = True  # did the last rate solve converge?
 
     def _initial_guess(self):
+        """Unknown rates: half the mean known rate, opposite in sign (lateral expansion
+        under axial compression, contraction under extension); 1e-6 /s if none is known."""
         v = list(self._v_known)
         known = [v[i] for i in range(3) if i not in self.S]
-        scale = max((abs(a) for a in known), default=0.0)
-        if scale == 0.0:
-            # stress-driven only: a rate of the order of (stress rate / stiffness)
-            scale = 1e-6
+        mean = sum(known) / len(known) if known else 0.0
+        guess = -0.5 * mean if mean != 0.0 else 1e-6
         for i in self.S:
-            v[i] = 0.5 * scale  # lateral expansion under axial compression
+            v[i] = guess
         return v
 
     # -- stress targets ----------------------------------------------------
@@ -182,7 +183,7 @@ class ElementSystem:
             Jss = [[w[0] * J[0][j] + w[1] * J[1][j] + w[2] * J[2][j] for j in S] for w in W]
             try:
                 dv = _solve_small(Jss, F)
-            except ZeroDivisionError:
+            except (ZeroDivisionError, OverflowError):
                 break
             vmax = 0.0
             step = 0.0
@@ -194,14 +195,22 @@ class ElementSystem:
                 converged = True
                 ydot, sdot, J = k.evaluate(c, v)
                 break
+        self.converged = converged
         if not converged:
             self.newton_failures += 1
         return v, ydot, sdot, J
 
+    def rates_ok(self, t, y) -> bool:
+        """Do rates holding the stress targets exist at this (accepted) state?"""
+        if not self.S:
+            return True
+        self.solve_rates(t, list(y), guess=self._v_cache)
+        return self.converged
+
     def rhs(self, t, y):
         """``dy/dt`` as a numpy array (the function handed to the ODE solver)."""
         self.rhs_calls += 1
-        v, ydot, _, _ = self.solve_rates(t, y)
+        v, ydot, _, _ = self.solve_rates(t, y.tolist())  # Python floats: faster, and x/0 raises
         self._v_cache = v
         return np.array(ydot)
 

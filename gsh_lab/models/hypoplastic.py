@@ -197,9 +197,9 @@ class HypoplasticLevel(ModelLevel):
             r = max(1.0 - x0 * math.exp(-(y[0] + y[1] + y[2])), 1e-300)
             return 1.0 - ab0 * r**a_alpha
 
-        return common_events(kernel) + [
+        return [  # before the common ones: at alpha = 1 every stress vanishes at once
             BreakdownEvent(
                 "alpha_reached_1", alpha_limit,
                 "alpha reached 1: the stress (1 - alpha) pi_ij changes sign [DD]",
             )
-        ]
+        ] + common_events(kernel)

@@ -149,6 +149,9 @@ def common_events(kernel) -> list[BreakdownEvent]:
     def delta_positive(y):
         return -(y[3] + y[4] + y[5])
 
+    def compression(y):
+        return min(kernel.stress(kernel.prepare(y)))  # Pa
+
     def convexity(y):
         D = -(y[3] + y[4] + y[5])
         m = D / 3.0
@@ -167,6 +170,10 @@ def common_events(kernel) -> list[BreakdownEvent]:
         BreakdownEvent(
             "Delta_vanished", delta_positive,
             "elastic compression Delta reached 0: the sample lost all elastic stress",
+        ),
+        BreakdownEvent(
+            "tension", compression,
+            "a principal stress fell to zero: a granular sample cannot carry tension",
         ),
         BreakdownEvent(
             "yield_surface", convexity,

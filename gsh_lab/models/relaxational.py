@@ -216,12 +216,12 @@ class RelaxationalLevel(ModelLevel):
             sat = T / (Talpha + T) if T > 0.0 else 0.0
             return 1.0 - ab0 * r**a_alpha * sat
 
-        return common_events(kernel) + [
+        return [  # before the common ones: at alpha = 1 every stress vanishes at once
             BreakdownEvent(
                 "alpha_reached_1", alpha_limit,
                 "alpha reached 1: the stress (1 - alpha) pi_ij changes sign [2c-3, DD]",
             )
-        ]
+        ] + common_events(kernel)
 
     #: T_g may grow to this multiple of its natural scale in a stage before it counts as runaway
     RUNAWAY_FACTOR = 1e3

@@ -177,6 +177,11 @@ def _sample(name: str, node, path: str) -> SampleSpec:
     value = parse_quantity(raw, "strain" if kind == "relative_density" else "dimensionless", dpath)
     if kind == "void_ratio":
         _positive(value, dpath, "void ratio")
+    if kind == "relative_density" and not 0.0 <= value <= 1.0:
+        raise InputError(
+            f"relative density must lie in [0, 100 %], got {value:g} (write e.g. '70 %')",
+            path=dpath,
+        )
     if kind == "density_ratio" and not 0.0 < value < 1.0:
         raise InputError(f"rho/rho_cp must lie in (0, 1), got {value:g}", path=dpath)
     stress = _stress_state(node["stress"], f"{path}.stress")
@@ -217,6 +222,7 @@ def _component(node, path: str) -> ComponentControl:
 
 
 RADIAL_KINDS = ("p", "volume")
+MAX_POINTS = 100_000  # output points per stage
 
 
 def _radial_invariant(node, path: str) -> ComponentControl | None:
@@ -270,7 +276,7 @@ def _controls(node, path: str):
 
 
 def _variable(var, path: str) -> str:
-    if var not in VARIABLES:
+    if not isinstance(var, str) or var not in VARIABLES:
         hint = get_close_matches(str(var), list(VARIABLES), n=1, cutoff=0.6)
         hint_text = f" (did you mean '{hint[0]}'?)" if hint else ""
         raise InputError(
@@ -319,8 +325,9 @@ def _output(node, path: str) -> OutputSpec:
                           "output spacing")
         return OutputSpec(points=None, every=every)
     points = node.get("points", 201)
-    if not isinstance(points, int) or isinstance(points, bool) or points < 2:
-        raise InputError(f"points must be an integer >= 2, got {points!r}", path=f"{path}.points")
+    if not isinstance(points, int) or isinstance(points, bool) or not 2 <= points <= MAX_POINTS:
+        raise InputError(f"points must be an integer in [2, {MAX_POINTS}], got {points!r}",
+                         path=f"{path}.points")
     log_from = None
     if "log_from" in node:
         log_from = _positive(parse_quantity(node["log_from"], "time", f"{path}.log_from"),
@@ -405,7 +412,11 @@ def parse_protocol_data(
             raise InputError("at least one sample is needed", path="samples")
         samples = []
         for sname, snode in samples_node.items():
-            sname = str(sname)
+            if not isinstance(sname, str):
+                raise InputError(
+                    f"sample name must be text, got {sname!r} (quote it in the YAML)",
+                    path=f"samples.{sname}",
+                )
             if not sname.replace("_", "").replace("-", "").isalnum():
                 raise InputError(
                     f"sample name must be letters, digits, '_' or '-', got {sname!r}",

@@ -223,6 +223,8 @@ def build_scene(
     else:
         method_reason = "requested explicitly"
     rt = rtol if rtol is not None else protocol.solver.rtol
+    if not (1e-14 <= rt < 1.0):  # NaN fails too
+        raise InputError(f"rtol must lie in [1e-14, 1), got {rt:g}", "command line", "--rtol")
     at = protocol.solver.atol if protocol.solver.atol is not None else rt * 1e-3
 
     x_lp = params.rho_lp_ratio
@@ -234,6 +236,15 @@ def build_scene(
             x0 = _initial_density(spec, params, dpath)
         except InputError as exc:
             raise InputError(exc.message, src, exc.path) from None
+        from gsh_lab.material.transport import alpha_bar
+
+        a0 = alpha_bar(x0, params["alpha_bar0"], params["a_alpha"]) if x0 < 1.0 else 0.0
+        if x_lp < x0 < 1.0 and not a0 < 1.0:
+            raise InputError(
+                f"alpha_bar = {a0:.4g} >= 1 at rho/rho_cp = {x0:.6g}: the stress (1 - alpha) pi "
+                "would not be compressive; GSH needs alpha < 1 [DD]",
+                src, dpath,
+            )
         if not x_lp < x0 < 1.0:
             raise InputError(
                 f"initial density rho/rho_cp = {x0:.6g} (void ratio {params.void_ratio(x0):.4g}) "
@@ -271,10 +282,17 @@ def build_scene(
 
 def _critical_state_warnings(scene: Scene) -> list[str]:
     """Warn where a drained triaxial stage has no elastically stable critical state."""
+    out: list[str] = []
+    alpha1 = bool(scene.level.options.get("alpha1_stress_term", False))
+    try:
+        return _critical_state_warnings_unguarded(scene, alpha1, out)
+    except (ArithmeticError, ValueError) as exc:  # advisory only: never fail a run on it
+        return out + [f"could not check the critical states of this scene ({exc})"]
+
+
+def _critical_state_warnings_unguarded(scene: Scene, alpha1: bool, out: list) -> list[str]:
     from gsh_lab.material.critical import critical_density_at_radial_stress
 
-    out = []
-    alpha1 = bool(scene.level.options.get("alpha1_stress_term", False))
     for stage in scene.stages:
         xx, yy, zz = stage.controls
         if not (xx.kind == yy.kind == "stress" and zz.kind == "strain_rate"):

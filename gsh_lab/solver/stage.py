@@ -29,6 +29,7 @@ FAILED = "failed"  # numerics broke down (solver gave up, step cap, non-finite s
 SKIPPED = "skipped"  # not run because an earlier stage of the sample ended badly
 
 _EPS = np.finfo(float).eps
+MAX_OUTPUT_POINTS = 100_000
 
 
 @dataclass(frozen=True)
@@ -75,6 +76,7 @@ class StageIntegration:
             t = np.concatenate([[t0], t0 + np.geomspace(log_from, t1 - t0, n - 1)])
             t[-1] = t1
         elif every is not None:
+            every = max(every, (t1 - t0) / MAX_OUTPUT_POINTS)  # never more points than the cap
             t = np.arange(t0, t1, every)
             if t1 - t[-1] > 1e-9 * every:
                 t = np.append(t, t1)
@@ -93,6 +95,23 @@ def _crossed(direction: int, g_old: float, g_new: float) -> bool:
     if direction > 0:
         return g_old < 0.0 and g_new >= 0.0
     return (g_old < 0.0 <= g_new) or (g_old > 0.0 >= g_new)
+
+
+def _locate(function, dense, t_old, t_new, g_new, brentq):
+    """Root of ``function(t, dense(t))`` in ``[t_old, t_new]``; the step end if the values
+    re-evaluated on the dense output do not bracket one (rounding at the step start)."""
+    if g_new == 0.0:
+        return t_new
+    g_old = function(t_old, dense(t_old))
+    if g_old == 0.0:
+        return t_old
+    if (g_old > 0.0) == (g_new > 0.0):
+        return t_new
+    try:
+        return brentq(lambda t: function(t, dense(t)), t_old, t_new,
+                      xtol=4 * _EPS * max(abs(t_new), 1.0), rtol=4 * _EPS)
+    except (ValueError, RuntimeError):
+        return t_new
 
 
 def already_met(event: Event, g0: float) -> bool:
@@ -141,6 +160,7 @@ def integrate_stage(
     ts = [t0]
     interpolants = []
     status, message, fired = COMPLETED, stop_message or "reached the end of the stage", None
+    rates_ok = getattr(system, "rates_ok", lambda t, y: True)
     n_steps = tiny_steps = 0
     max_res = system.residual(t0, y0)
     y_end = y0.copy()
@@ -172,14 +192,9 @@ def integrate_stage(
         hit = None
         for k, ev in enumerate(events):
             if _crossed(ev.direction, g_prev[k], g_new[k]):
-                if g_new[k] == 0.0:
-                    root = t_new
-                else:
-                    root = brentq(
-                        lambda t, f=ev.function, d=dense: f(t, d(t)),
-                        t_old, t_new, xtol=4 * _EPS * max(abs(t_new), 1.0), rtol=4 * _EPS,
-                    )
-                if hit is None or root < hit[0]:
+                root = _locate(ev.function, dense, t_old, t_new, g_new[k], brentq)
+                # the earliest wins; within rounding of a tie, the one listed first
+                if hit is None or root < hit[0] - 1e-9 * max(abs(root), 1.0):
                     hit = (root, k)
         if hit is not None:
             root, k = hit
@@ -197,6 +212,14 @@ def integrate_stage(
         interpolants.append(dense)
         ts.append(t_new)
         y_end = y_new.copy()
+        if not rates_ok(t_new, y_new):
+            status = STOPPED
+            message = (
+                f"the held stresses cannot be held at t = {t_new:.6g} s: no strain rates "
+                "satisfy them (the rate equations have no solution there)"
+            )
+            fired = "stress_target_unsolvable"
+            break
         res = system.residual(t_new, y_new)
         max_res = max(max_res, res)
         if res > residual_limit:
