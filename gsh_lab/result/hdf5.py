@@ -35,6 +35,7 @@ def _stage_attrs(stage) -> dict:
         ),
         "duration": spec.duration if spec.duration is not None else np.nan,
         "until": _json([vars(c) for c in spec.until]),
+        "T_a": spec.T_a,
     }
 
 
@@ -96,6 +97,7 @@ def write_result(path: str | Path, result, command: list[str] | None = None) -> 
                 rg.attrs["density_ratio0"] = plan.x0
                 rg.attrs["void_ratio0"] = plan.void_ratio0
                 rg.attrs["stress0"] = np.array(plan.spec.stress)
+                rg.attrs["T_g0"] = float(plan.y0[6]) if len(plan.y0) > 6 else np.nan
                 sg = rg.create_group("stages")
                 for stage in sample.stages:
                     name = f"{stage.index:02d}_{stage.spec.name}"

@@ -10,16 +10,19 @@ sample's initial state; SI units (Pa, s).
 
 /                         attrs: format, format_version, gsh_lab_version, created,
                                  protocol_name, protocol_file, protocol_text,
-                                 command, status ('ok' or 'breakdown'), warnings
+                                 command, status ('ok' or 'breakdown'), warnings,
+                                 wall_time [s]
 /parameters               attrs: one per parameter (SI value), units, provenance,
-                                 set_name, set_source, set_text (all JSON or text)
+                                 set_name, set_source, set_meta, set_text (JSON or
+                                 text), rho_lp_over_rho_cp
 /model                    attrs: level, level_reason, description, options (JSON)
 /solver                   attrs: method, method_reason, rtol, atol (accuracy asked
                                  of the outputs), tolerance_safety, integrator_rtol,
                                  integrator_atol, max_steps, constraint_stabilization,
                                  jacobian
 /runs/<sample>            attrs: status, preparation, density_spec, density_ratio0,
-                                 void_ratio0, stress0 [Pa]
+                                 void_ratio0, stress0 [Pa], T_g0 (NaN on levels
+                                 without a T_g state)
 /runs/<sample>/stages/<NN>_<stage>
     datasets (N output points):
       (N,3,3)  strain, elastic_strain, strain_rate [1/s], stress [Pa]
@@ -30,5 +33,6 @@ sample's initial state; SI units (Pa, s).
     attrs: status ('completed', 'stopped', 'failed', 'incomplete', 'skipped'),
            message, event, controls (JSON), duration, until (JSON),
            nfev, njev, nlu, n_steps, wall_time [s], constraint_residual
-           (largest relative deviation of a held stress), t_start, t_end
+           (largest relative deviation of a held stress), t_start, t_end,
+           stress_controlled (JSON), newton_iterations, newton_failures, T_a
 """
