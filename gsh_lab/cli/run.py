@@ -40,11 +40,14 @@ def _check_output(path: Path | None, overwrite: bool, what: str) -> None:
 @level_option
 @method_option
 @rtol_option
+@click.option("--compare-levels", "compare", is_flag=True,
+              help="Also run the next richer model level; report the largest difference per "
+                   "output and the cost ratio (stored in /comparison of the file).")
 @click.option("--overwrite", is_flag=True, help="Replace existing output files.")
 @click.option("-q", "--quiet", is_flag=True, help="Print only warnings and errors.")
 @handles_input_errors
-def run(protocol, output, parameter_set, set_values, plot_path, level, method, rtol, overwrite,
-        quiet):
+def run(protocol, output, parameter_set, set_values, plot_path, level, method, rtol, compare,
+        overwrite, quiet):
     """Run PROTOCOL (a YAML file, or the name of a shipped protocol).
 
     Every sample goes through every stage. A stage that breaks down (yield
@@ -64,7 +67,8 @@ def run(protocol, output, parameter_set, set_values, plot_path, level, method, r
     if plot_path is not None and plot_path.suffix.lower() not in (".png", ".pdf", ".svg"):
         fail_input(f"{plot_path}: --plot needs a .png, .pdf or .svg file name")
     prot = load_protocol(protocol)
-    scene = build_scene(prot, parameter_set, parse_set_options(set_values), level, method, rtol)
+    overrides = parse_set_options(set_values)
+    scene = build_scene(prot, parameter_set, overrides, level, method, rtol)
     for w in scene.warnings:
         click.echo(f"warning: {w}", err=True)
     if not quiet:
@@ -72,7 +76,14 @@ def run(protocol, output, parameter_set, set_values, plot_path, level, method, r
                    f"parameter set {scene.params.name}, level {scene.level.name}, "
                    f"{scene.method} rtol={scene.rtol:g}")
     result = run_scene(scene)
-    write_result(output, result, command=["gsh-lab", *sys.argv[1:]])
+    comparison = None
+    if compare:
+        from gsh_lab.compare import compare_levels
+
+        comparison = compare_levels(scene, result, parameter_set=parameter_set,
+                                    overrides=overrides, method=method, rtol=rtol)
+    write_result(output, result, command=["gsh-lab", *sys.argv[1:]],
+                 comparison=comparison.to_json() if comparison else None)
     if plot_path is not None:
         from gsh_lab.result.plot import plot_triaxial
 
@@ -87,6 +98,8 @@ def run(protocol, output, parameter_set, set_values, plot_path, level, method, r
             if st.ok and quiet:
                 continue
             click.echo(line, err=not st.ok)
+    if comparison is not None:
+        click.echo(comparison.table())
     if not quiet:
         click.echo(f"wrote {output}" + (f" and {plot_path}" if plot_path else ""))
     if not result.ok:

@@ -39,7 +39,8 @@ def _stage_attrs(stage) -> dict:
     }
 
 
-def write_result(path: str | Path, result, command: list[str] | None = None) -> Path:
+def write_result(path: str | Path, result, command: list[str] | None = None,
+                 comparison: dict | None = None) -> Path:
     """Write ``result`` (a :class:`gsh_lab.lab.RunResult`) to ``path`` atomically.
 
     The file is written to a temporary name in the same folder and renamed,
@@ -86,6 +87,15 @@ def write_result(path: str | Path, result, command: list[str] | None = None) -> 
             g = f.create_group("solver")
             for k, v in scene.solver_settings.items():
                 g.attrs[k] = v
+
+            if comparison is not None:
+                g = f.create_group("comparison")
+                g.attrs["lean_level"] = comparison["lean"]
+                g.attrs["rich_level"] = comparison["rich"] or ""
+                g.attrs["wall_ratio"] = comparison["wall_ratio"]
+                g.attrs["nfev_ratio"] = comparison["nfev_ratio"]
+                g.attrs["note"] = comparison["note"]
+                g.attrs["differences"] = _json(comparison["differences"])
 
             runs = f.create_group("runs")
             for sample in result.samples:

@@ -20,6 +20,9 @@ sample's initial state; SI units (Pa, s).
                                  of the outputs), tolerance_safety, integrator_rtol,
                                  integrator_atol, max_steps, constraint_stabilization,
                                  jacobian
+/comparison               (only with --compare-levels) attrs: lean_level, rich_level,
+                                 wall_ratio, nfev_ratio, note, differences (JSON:
+                                 sample, stage, variable, max_abs, max_rel)
 /runs/<sample>            attrs: status, preparation, density_spec, density_ratio0,
                                  void_ratio0, stress0 [Pa], T_g0 (NaN on levels
                                  without a T_g state)

@@ -1,0 +1,127 @@
+"""What a richer model level would change, and what it would cost.
+
+:func:`compare_levels` runs a protocol on the level the scene uses and on the
+next richer one, and reports, per sample, stage and output variable, the
+largest difference between the two (the richer one interpolated in time onto
+the leaner one's output), with the cost ratio (wall time and nfev).
+
+Like for like: a consolidated sample on the hypoplastic level starts with
+``alpha`` saturated and ``T_g = T_c`` of its first stage; on the relaxational
+level the same sample gets ``T_g0`` = that ``T_c`` (unless the protocol gives
+one), so the comparison measures the physics the leaner level leaves out, not
+a different initial state.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gsh_lab.lab import RunResult, run_scene
+from gsh_lab.models import LEVELS
+from gsh_lab.scene.build import Scene, build_scene
+
+#: outputs compared (scalars present on every level)
+COMPARED = ("q", "p", "eps_a", "eps_v", "void_ratio", "sigma_a", "sigma_r", "T_g")
+
+
+@dataclass
+class LevelComparison:
+    lean: str
+    rich: str | None
+    note: str
+    lean_result: RunResult
+    rich_result: RunResult | None = None
+    #: (sample, stage, variable) -> (max |difference|, relative to max |lean value|)
+    differences: dict[tuple[str, str, str], tuple[float, float]] = field(default_factory=dict)
+    wall_ratio: float = float("nan")
+    nfev_ratio: float = float("nan")
+
+    def table(self) -> str:
+        if self.rich is None:
+            return self.note
+        lines = [
+            f"{self.lean} -> {self.rich}: cost x{self.wall_ratio:.2f} wall time, "
+            f"x{self.nfev_ratio:.2f} nfev",
+            f"  {'sample':<10s} {'stage':<16s} {'variable':<11s} {'max |diff|':>12s} "
+            f"{'relative':>10s}",
+        ]
+        for (sample, stage, var), (absd, reld) in self.differences.items():
+            lines.append(f"  {sample:<10s} {stage:<16s} {var:<11s} {absd:12.4g} {reld:10.2e}")
+        if self.note:
+            lines.append(self.note)
+        return "\n".join(lines)
+
+    def to_json(self) -> dict:
+        return {
+            "lean": self.lean,
+            "rich": self.rich,
+            "note": self.note,
+            "wall_ratio": self.wall_ratio,
+            "nfev_ratio": self.nfev_ratio,
+            "differences": [
+                {"sample": s, "stage": st, "variable": v, "max_abs": a, "max_rel": r}
+                for (s, st, v), (a, r) in self.differences.items()
+            ],
+        }
+
+
+def next_richer(level: str) -> str | None:
+    names = list(LEVELS)
+    i = names.index(level)
+    return names[i + 1] if i + 1 < len(names) else None
+
+
+def _total(result: RunResult, key: str) -> float:
+    return sum(st.stats.get(key, 0.0) for s in result.samples for st in s.stages)
+
+
+def compare_levels(scene: Scene, lean_result: RunResult | None = None, **scene_kwargs
+                   ) -> LevelComparison:
+    """Run ``scene`` (unless ``lean_result`` is given) and its protocol on the next richer
+    level; ``scene_kwargs`` are the command-line overrides used to build ``scene``."""
+    lean = scene.level.name
+    lean_result = lean_result or run_scene(scene)
+    rich = next_richer(lean)
+    if rich is None:
+        return LevelComparison(lean, None, f"'{lean}' is the richest level of this version; "
+                               "there is nothing richer to compare with", lean_result)
+    protocol = scene.protocol
+    samples = []
+    for spec, res in zip(protocol.samples, lean_result.samples):
+        if spec.T_g0 is None and spec.preparation == "consolidated" and res.stages:
+            first = next((st for st in res.stages if st.data), None)
+            if first is not None:
+                spec = dataclasses.replace(spec, T_g0=float(first.data["T_g"][0]))
+        samples.append(spec)
+    protocol = dataclasses.replace(protocol, samples=tuple(samples))
+    kwargs = dict(scene_kwargs)
+    kwargs["level"] = rich
+    rich_scene = build_scene(protocol, **kwargs)
+    rich_result = run_scene(rich_scene)
+    out = LevelComparison(lean, rich, "", lean_result, rich_result)
+    out.wall_ratio = _total(rich_result, "wall_time") / max(_total(lean_result, "wall_time"),
+                                                            1e-12)
+    out.nfev_ratio = _total(rich_result, "nfev") / max(_total(lean_result, "nfev"), 1.0)
+    for a_s, b_s in zip(lean_result.samples, rich_result.samples):
+        for a, b in zip(a_s.stages, b_s.stages):
+            if not a.data or not b.data:
+                continue
+            t = a.data["time"]
+            inside = (t >= b.data["time"][0]) & (t <= b.data["time"][-1])
+            for var in COMPARED:
+                if var not in a.data or var not in b.data:
+                    continue
+                va = a.data[var][inside]
+                vb = np.interp(t[inside], b.data["time"], b.data[var])
+                if not len(va):
+                    continue
+                absd = float(np.max(np.abs(va - vb)))
+                scale = float(np.max(np.abs(va)))
+                out.differences[(a_s.plan.spec.name, a.spec.name, var)] = (
+                    absd, absd / scale if scale > 0 else float("nan"))
+    if not rich_result.ok:
+        out.note = "note: the richer level did not complete every stage (see its messages)"
+    return out

@@ -1,0 +1,51 @@
+"""--compare-levels: what the next richer level changes, and what it costs."""
+
+import json
+
+import h5py
+from click.testing import CliRunner
+
+from gsh_lab.cli import cli
+from gsh_lab.compare import compare_levels
+from gsh_lab.protocol.parse import load_protocol
+from gsh_lab.scene.build import build_scene
+
+
+def test_hypoplastic_against_relaxational_on_the_shipped_triaxial():
+    cmp = compare_levels(build_scene(load_protocol("drained_triaxial")))
+    assert (cmp.lean, cmp.rich) == ("hypoplastic", "relaxational")
+    assert cmp.rich_result.ok
+    q = [cmp.differences[(s, "shear", "q")][1] for s in ("dense", "loose")]
+    assert all(0 < d < 0.05 for d in q)  # the hypoplastic level is within 5 % at 1e-4 /s
+    assert cmp.nfev_ratio > 1.0 and cmp.wall_ratio > 1.0  # and cheaper
+    assert "hypoplastic -> relaxational" in cmp.table()
+
+
+def test_the_two_levels_agree_where_both_apply():
+    """alpha saturated, h = 1, no compressional heating, fast T_g: the relaxational level is
+    an independent second path to the hypoplastic result."""
+    overrides = {"T_alpha": "0", "gamma0_over_gamma1": "0", "zeta1_over_eta1": "0",
+                 "R_T0": "1e9 /s"}
+    scene = build_scene(load_protocol("drained_triaxial"), overrides=overrides, rtol=1e-8)
+    cmp = compare_levels(scene, overrides=overrides, rtol=1e-8)
+    for (sample, stage, var), (absd, rel) in cmp.differences.items():
+        if var in ("q", "p", "eps_v", "void_ratio"):
+            assert rel < 2e-4, (sample, var, rel)
+
+
+def test_relaxational_is_the_richest_level_for_now():
+    scene = build_scene(load_protocol("creep"))
+    cmp = compare_levels(scene)
+    assert cmp.rich is None and "richest level" in cmp.table()
+
+
+def test_cli_stores_the_comparison(tmp_path):
+    out = tmp_path / "o.h5"
+    res = CliRunner().invoke(cli, ["run", "drained_triaxial", "-o", str(out), "--compare-levels"])
+    assert res.exit_code == 0, res.output
+    assert "hypoplastic -> relaxational" in res.output
+    with h5py.File(out) as f:
+        g = f["comparison"]
+        assert g.attrs["rich_level"] == "relaxational"
+        rows = json.loads(g.attrs["differences"])
+        assert {r["variable"] for r in rows} >= {"q", "eps_v", "void_ratio"}
