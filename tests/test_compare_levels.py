@@ -28,7 +28,7 @@ def test_the_two_levels_agree_where_both_apply():
                  "R_T0": "1e9 /s"}
     scene = build_scene(load_protocol("drained_triaxial"), overrides=overrides, rtol=1e-8)
     cmp = compare_levels(scene, overrides=overrides, rtol=1e-8)
-    for (sample, stage, var), (absd, rel) in cmp.differences.items():
+    for (sample, _stage, var), (_absd, rel) in cmp.differences.items():
         if var in ("q", "p", "eps_v", "void_ratio"):
             assert rel < 2e-4, (sample, var, rel)
 
