@@ -201,7 +201,8 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
         rates = [abs(c.value) for c in stage.controls if c.kind == "strain_rate" and c.value]
         stage_breakdown = level.stage_events(kernel, y, max(rates, default=0.0), stage.T_a)
         events = [
-            Event(b.name, (lambda t_, y_, f=b.function: f(y_)), -1, "breakdown", b.reason)
+            Event(b.name, (lambda t_, y_, f=b.function: f(list(map(float, y_)))), -1,
+                  "breakdown", b.reason)
             for b in breakdown + stage_breakdown
         ]
         if system.S:

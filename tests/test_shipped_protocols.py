@@ -156,3 +156,38 @@ def test_metastability_above_the_critical_stress():
     assert cold.ok, cold.message
     assert cold.data["T_g"][-1] < 0.1 * cold.data["T_g"][0]
     assert abs(cold.data["eps_q"][-1]) < 1e-3 * abs(hot.data["eps_q"][-1])
+
+
+def _q_at(stage, eps):
+    e, q = stage.data["eps_a"], stage.data["q"]
+    order = np.argsort(e)
+    return float(np.interp(eps, e[order], q[order]))
+
+
+def test_quasi_elastic_regime_is_steep_and_retraces():
+    result = run("quasi_elastic")
+    assert result.ok and result.scene.level.name == "relaxational"
+    st = {s.spec.name: s for s in stages_of(result)}
+    slow = _q_at(st["slow_load"], 5e-4), _q_at(st["slow_unload"], 5e-4)
+    fast = _q_at(st["fast_load"], 5e-4), _q_at(st["fast_unload"], 5e-4)
+    assert abs(slow[0] - slow[1]) < 0.01 * slow[0]  # retraces
+    assert abs(fast[0] - fast[1]) > 0.05 * fast[0]  # hysteresis
+    assert slow[0] > 3 * fast[0]  # steeper
+    assert st["slow_load"].data["T_g"].max() < 1e-3 * st["fast_load"].data["T_g"].mean()
+    assert st["slow_load"].data["alpha"].max() < 1e-3  # elastic: alpha ~ 0
+
+
+def test_compaction_under_tapping():
+    result = run("compaction_tapping")
+    assert result.ok
+    st = {s.spec.name: s for s in stages_of(result)}
+    rates = {}
+    for name in ("tap", "tap_softly", "rest"):
+        d = st[name].data
+        assert np.all(np.diff(d["density_ratio"]) >= -1e-12)  # monotonic compaction
+        assert np.abs(d["p"] / 1e5 - 1).max() < 1e-5  # the pressure is held
+        rates[name] = (d["density_ratio"][-1] - d["density_ratio"][0]) / (d["time"][-1] - d["time"][0])
+    assert rates["tap"] > 0
+    assert rates["tap_softly"] / rates["tap"] == pytest.approx(0.1, rel=0.2)  # ~ T_a
+    assert rates["rest"] < 1e-6 * rates["tap"]  # stops, and the density is kept
+    assert st["rest"].data["T_g"][-1] < 1e-12

@@ -24,6 +24,11 @@ T_alpha, zeta1_over_eta1``).
 
 Stiff by nature: ``R_T T_g`` is about 1e3 /s where ``lambda T_g`` is about 1e-2 /s.
 
+The ambient source ``R_T T_a^2 = R_T0 (...) T_a^2 (1 + g/T_g)`` diverges as
+``T_g -> 0`` (a sample at rest under tapping: ``T_g`` rises like ``sqrt(t)``);
+it is evaluated at ``max(T_g, 1e-3 T_a)``, which changes only the first
+microseconds of such a start.
+
 Preparations: ``consolidated`` -- the sample holds ``sigma0 = (1 - alpha(T_g0)) pi(u0)``
 with the sample's ``T_g0`` (default 0); ``at_rest`` -- ``T_g0 = 0``, ``sigma0 = pi(u0)``.
 """
@@ -44,7 +49,8 @@ from gsh_lab.models.principal import (
     stress_terms,
 )
 
-_T_FLOOR = 1e-300  # T_g enters divisions (h^2 = 1 + g/T_g, T_a^2 g/T_g) only through this floor
+_T_FLOOR = 1e-300  # T_g enters divisions (h^2 = 1 + g/T_g) only through this floor
+_T_REG = 1e-3  # the ambient source R_T T_a^2 ~ 1/T_g is evaluated at T_g >= _T_REG T_a
 
 
 class RelaxationalKernel(Kernel):
@@ -107,7 +113,10 @@ class RelaxationalKernel(Kernel):
         h2T2 = T * T + self.g01 * T  # h^2 T_g^2 = T_g^2 + (gamma0/gamma1) T_g
         Tdot0 = -Rr * h2T2
         if Ta2:
-            Tdot0 += Rr * Ta2 * (1.0 + self.g01 / Tf)  # + R_T T_a^2
+            # + R_T T_a^2 = Rr T_a^2 (1 + g/T_g): the source diverges like 1/T_g as T_g -> 0
+            # (T_g then rises like sqrt(t)); regularized below T_g = T_REG T_a
+            Treg = _T_REG * Ta2**0.5
+            Tdot0 += Rr * Ta2 * (1.0 + self.g01 / (Tf if Tf.real > Treg else Treg))
         return (
             x, r, 1.0 - alpha, alpha, alpha1, lam * T, lam * T * self.inv_ratio, D, d1, d2, d3,
             us2, Aq, sigma, cD, wt, diag, cx, cT, Tdot0, RrF, T,
@@ -203,7 +212,10 @@ class RelaxationalLevel(ModelLevel):
             raise InputError("a sample at rest has T_g0 = 0", path="T_g0")
         prm = self.params.values
         r = 1.0 - x0
-        sat = T0 / (prm["T_alpha"] + T0) if T0 > 0.0 else 0.0
+        if prm["T_alpha"] == 0.0:
+            sat = 1.0  # T_alpha = 0: alpha saturated at any T_g (the kernel's convention)
+        else:
+            sat = T0 / (prm["T_alpha"] + T0)
         oma = 1.0 - prm["alpha_bar0"] * r ** prm["a_alpha"] * sat
         return consolidated_state(self.kernel(x0), x0, stress0, oma, prm, [T0])
 
@@ -213,7 +225,7 @@ class RelaxationalLevel(ModelLevel):
         def alpha_limit(y):
             r = max(1.0 - x0 * math.exp(-(y[0] + y[1] + y[2])), 1e-300)
             T = max(y[6], 0.0)
-            sat = T / (Talpha + T) if T > 0.0 else 0.0
+            sat = 1.0 if Talpha == 0.0 else T / (Talpha + T)
             return 1.0 - ab0 * r**a_alpha * sat
 
         return [  # before the common ones: at alpha = 1 every stress vanishes at once
