@@ -189,5 +189,5 @@ def test_compaction_under_tapping():
         rates[name] = (d["density_ratio"][-1] - d["density_ratio"][0]) / (d["time"][-1] - d["time"][0])
     assert rates["tap"] > 0
     assert rates["tap_softly"] / rates["tap"] == pytest.approx(0.1, rel=0.2)  # ~ T_a
-    assert rates["rest"] < 1e-6 * rates["tap"]  # stops, and the density is kept
+    assert rates["rest"] < 1e-5 * rates["tap"]  # stops (T_g decays in ~1 s), the density is kept
     assert st["rest"].data["T_g"][-1] < 1e-12
