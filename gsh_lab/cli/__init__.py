@@ -32,9 +32,10 @@ def cli():
 
 
 def _register():
-    from gsh_lab.cli import params, protocols, run, validate
+    from gsh_lab.cli import bench, params, protocols, run, validate
 
     cli.add_command(run.run)
+    cli.add_command(bench.bench)
     cli.add_command(validate.validate)
     cli.add_command(params.params)
     cli.add_command(protocols.protocols)

@@ -210,7 +210,12 @@ class ElementSystem:
     def rhs(self, t, y):
         """``dy/dt`` as a numpy array (the function handed to the ODE solver)."""
         self.rhs_calls += 1
-        v, ydot, _, _ = self.solve_rates(t, y.tolist())  # Python floats: faster, and x/0 raises
+        try:
+            v, ydot, _, _ = self.solve_rates(t, y.tolist())  # Python floats: faster; x/0 raises
+        except (OverflowError, ZeroDivisionError):
+            # a trial state far outside the physics (an explicit method's oversized step):
+            # NaN makes the integrator reject the step and retry smaller
+            return np.full(len(y), np.nan)
         self._v_cache = v
         return np.array(ydot)
 

@@ -1,0 +1,350 @@
+"""Speed against accuracy: work-precision data and the stiffness (stability) map.
+
+``gsh-lab bench -o DIR`` (or ``python benchmarks/bench_work_precision.py``)
+writes, for every registered method:
+
+* **work-precision** -- on scenes with a closed form (approach at constant
+  density [3b-6]; creep at held stress [3b-10]) and on the shipped drained
+  triaxial against a tight-tolerance reference (DOP853 at rtol 1e-12):
+  wall time, nfev, njev and the error in tolerance units
+  (``|y - y_ref| / (atol + rtol |y_ref|)``, max over the path) and as a
+  relative error, for ``rtol`` from 1e-3 to 1e-10;
+* **stability map** -- a held-stress creep scene and a rate-controlled
+  drained triaxial on the relaxational level, sweeping the stiffness (the
+  ``T_g`` relaxation rate ``R_T T_g``, set through ``R_T0``) from 1e2 to
+  1e7 /s: steps, nfev, njev, wall time and whether each method finished
+  within the step cap.
+
+Results go to ``work_precision.csv``/``.json``/``.png`` and
+``stability_map.csv``/``.json``/``.png``. Machines are shared and noisy: read
+the ratios of one run, not absolute times.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import statistics
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gsh_lab.lab import run_scene
+from gsh_lab.material.critical import approach_at_constant_density, critical_state
+from gsh_lab.protocol.parse import load_protocol, parse_protocol_text
+from gsh_lab.scene.build import build_scene
+from gsh_lab.solver.methods import METHODS
+
+RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
+STEP_CAP = 20_000
+
+
+@dataclass
+class Point:
+    scene: str
+    method: str
+    rtol: float
+    finished: bool
+    wall: float  # s, median over repeats
+    nfev: int
+    njev: int
+    steps: int
+    error_tol_units: float  # max |y - y_ref| / (atol + rtol |y_ref|)
+    error_rel: float  # max |y - y_ref| / max |y_ref|
+    message: str = ""
+
+
+def _approach_text(rtol, method):
+    return f"""
+name: bench_approach
+material: {{parameter_set: I}}
+solver: {{rtol: {rtol}, method: {method}, max_steps: {STEP_CAP}}}
+samples:
+  s: {{density: {{density_ratio: 0.9}}, stress: {{isotropic: 500 kPa}}}}
+stages:
+  - control: {{axial: {{strain_rate: 1e-4 /s}}, radial: {{volume: hold}}}}
+    until: [{{variable: eps_a, rises_to: 30 %}}]
+    output: {{points: 201}}
+"""
+
+
+def _creep_text(rtol, method, R_T0=1e7, kappa=0.7, T0=1e-4, g01=0.0, duration=None):
+    from gsh_lab.material.critical import coefficients
+    from gsh_lab.material.elastic import elastic_pressure, elastic_shear_stress
+    from gsh_lab.material.parameters import load_parameter_set
+
+    params = load_parameter_set("I")
+    x0 = 0.92
+    cs = critical_state(params, x0)
+    c = coefficients(params, x0)
+    D, u = kappa**2 * cs.Delta_c, kappa * cs.u_c
+    P = (1 - c.alpha) * elastic_pressure(D, u, c.B, c.A)
+    q = math.sqrt(1.5) * (1 - c.alpha) * elastic_shear_stress(D, u, c.A)
+    R_T = R_T0 * (1 - x0) ** (-(params["a_gamma"] + params["a_b"])) / x0
+    r_T = R_T * (1 - kappa**2)
+    if duration is None:
+        duration = 1000.0 / (r_T * T0)  # T_g falls a thousandfold
+    text = f"""
+name: bench_creep
+material:
+  parameter_set: I
+  overrides: {{T_alpha: 0, gamma0_over_gamma1: {g01}, R_T0: {R_T0} /s}}
+solver: {{rtol: {rtol}, method: {method}, max_steps: {STEP_CAP}}}
+samples:
+  s:
+    density: {{density_ratio: {x0}}}
+    T_g0: {T0}
+    stress: {{axial: {P + 2 * q / 3} Pa, radial: {P - q / 3} Pa}}
+stages:
+  - control: {{axial: {{stress: hold}}, radial: {{stress: hold}}}}
+    duration: {duration} s
+    output: {{points: 201, log_from: {duration * 1e-6} s}}
+"""
+    return text, r_T, T0
+
+
+def _run(text):
+    scene = build_scene(parse_protocol_text(text, "bench.yaml"))
+    return scene, run_scene(scene)
+
+
+def _stats(result):
+    sts = [st for s in result.samples for st in s.stages]
+    ok = all(st.ok for st in sts)
+    msg = "; ".join(st.message for st in sts if not st.ok)
+    return ok, sum(st.stats.get("nfev", 0) for st in sts), sum(
+        st.stats.get("njev", 0) for st in sts), sum(st.stats.get("n_steps", 0) for st in sts), msg
+
+
+def _measure(scene_name, text_fn, error_fn, method, rtol, repeats):
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        scene, result = _run(text_fn(rtol, method))
+        times.append(time.perf_counter() - t0)
+    ok, nfev, njev, steps, msg = _stats(result)
+    err_tol, err_rel = error_fn(scene, result) if ok else (math.nan, math.nan)
+    return Point(scene_name, method, rtol, ok, statistics.median(times), nfev, njev, steps,
+                 err_tol, err_rel, msg)
+
+
+def _scaled(y, ref, rtol, atol):
+    return float(np.max(np.abs(y - ref) / (atol + rtol * np.abs(ref))))
+
+
+def _rel(y, ref):
+    return float(np.max(np.abs(y - ref)) / np.max(np.abs(ref)))
+
+
+def _approach_error(scene, result):
+    from gsh_lab.material.parameters import load_parameter_set
+
+    d = result.samples[0].stages[0].data
+    eps_s = math.sqrt(1.5) * 1e-4 * d["time"]
+    u_ref, D_ref = approach_at_constant_density(load_parameter_set("I"), 0.9, d["Delta"][0], eps_s)
+    rt, at = scene.rtol, scene.atol
+    return (max(_scaled(d["u_s"], u_ref, rt, at), _scaled(d["Delta"], D_ref, rt, at)),
+            max(_rel(d["u_s"], u_ref), _rel(d["Delta"], D_ref)))
+
+
+def _creep_error(scene, result):
+    d = result.samples[0].stages[0].data
+    _, r_T, T0 = _creep_text(1e-6, "auto")
+    T_ref = T0 / (1 + r_T * T0 * d["time"])
+    return _scaled(d["T_g"], T_ref, scene.rtol, scene.atol), _rel(d["T_g"], T_ref)
+
+
+_TRIAXIAL_REF = {}
+
+
+def _triaxial_text(rtol, method):
+    text = load_protocol("drained_triaxial").text
+    return text.replace("  method: auto\n  rtol: 1e-6\n",
+                        f"  method: {method}\n  rtol: {rtol}\n  max_steps: {STEP_CAP}\n")
+
+
+def _triaxial_error(scene, result):
+    if not _TRIAXIAL_REF:
+        _, ref = _run(_triaxial_text(1e-12, "DOP853"))
+        for s in ref.samples:
+            _TRIAXIAL_REF[s.plan.spec.name] = s.stages[0].data
+    err_tol, err_rel = 0.0, 0.0
+    for s in result.samples:
+        d, r = s.stages[0].data, _TRIAXIAL_REF[s.plan.spec.name]
+        for key in ("q", "eps_v", "void_ratio"):
+            ref = np.interp(d["eps_a"], r["eps_a"], r[key])
+            err_rel = max(err_rel, _rel(d[key], ref))
+            if key == "void_ratio":
+                err_tol = max(err_tol, _scaled(d[key], ref, scene.rtol, scene.atol))
+    return err_tol, err_rel
+
+
+WORK_SCENES = {
+    "approach_3b6": (_approach_text, _approach_error),
+    "creep_3b10": (lambda rtol, m: _creep_text(rtol, m)[0], _creep_error),
+    "drained_triaxial": (_triaxial_text, _triaxial_error),
+}
+
+
+def work_precision(rtols=RTOLS, methods=None, repeats=3, scenes=None, progress=print):
+    points = []
+    for name in scenes or WORK_SCENES:
+        text_fn, err_fn = WORK_SCENES[name]
+        for method in methods or METHODS:
+            for rtol in rtols:
+                p = _measure(name, text_fn, err_fn, method, rtol, repeats)
+                points.append(p)
+                if progress:
+                    progress(f"  {name:18s} {method:7s} rtol {rtol:7.0e}: "
+                             f"{'ok  ' if p.finished else 'FAIL'} {1e3 * p.wall:9.1f} ms "
+                             f"nfev {p.nfev:7d} err {p.error_tol_units:9.3g} tol-units "
+                             f"{p.error_rel:9.2e} rel")
+                if not p.finished:
+                    break  # tighter tolerances will not finish either
+    return points
+
+
+# -- stability map ------------------------------------------------------------------
+
+
+def _stiff_triaxial_text(R_T0, method):
+    """Isochoric (all components strain controlled): the T_g mode is free. (Under drained
+    control the solved radial rate absorbs it -- a hotter sample softens, the radial rate
+    adjusts, T_c follows -- and its eigenvalue stops growing with R_T.)"""
+    return f"""
+name: bench_stiff_triaxial
+material:
+  parameter_set: I
+  overrides: {{R_T0: {R_T0} /s}}
+model: {{level: relaxational}}
+solver: {{rtol: 1e-6, method: {method}, max_steps: {STEP_CAP}}}
+samples:
+  s: {{density: {{density_ratio: 0.95}}, stress: {{isotropic: 500 kPa}}, T_g0: 1.2e-4}}
+stages:
+  - control: {{axial: {{strain_rate: 1e-4 /s}}, radial: {{volume: hold}}}}
+    until: [{{variable: eps_a, rises_to: 5 %}}]
+    output: {{points: 51}}
+"""
+
+
+def stability_map(stiffness=None, methods=None, progress=print):
+    """Sweep the T_g relaxation rate ``R_T T_g`` over 1e2..1e7 /s, per method.
+
+    * creep: held stress, 100 s, with the illustrative gamma0/gamma1 = 1e-6, so that the
+      late exponential decay (rate ``R_T gamma0/gamma1``) makes the problem stiff;
+    * rate-controlled triaxial: isochoric shear at 1e-4 /s to 5 %.
+    """
+    stiffness = stiffness or [1e2, 1e3, 1e4, 1e5, 1e6, 1e7]
+    T_ref = 1.2e-4  # T_g of both scenes at their start
+    rows = []
+    for scene_name in ("creep", "rate_controlled_triaxial"):
+        for rate in stiffness:
+            R_T0 = rate / T_ref  # R_T T_g = R_T0 T_g times density factors of order 1
+            for method in methods or METHODS:
+                if scene_name == "creep":
+                    text = _creep_text(1e-6, method, R_T0=R_T0, T0=T_ref, g01=1e-6,
+                                       duration=100.0)[0]
+                else:
+                    text = _stiff_triaxial_text(R_T0, method)
+                t0 = time.perf_counter()
+                try:
+                    _, result = _run(text)
+                    ok, nfev, njev, steps, msg = _stats(result)
+                except Exception as exc:  # a method blowing up is a data point here
+                    ok, nfev, njev, steps, msg = False, 0, 0, 0, f"{type(exc).__name__}: {exc}"
+                wall = time.perf_counter() - t0
+                rows.append({"scene": scene_name, "stiffness": rate, "method": method,
+                             "finished": ok, "wall": wall, "nfev": nfev, "njev": njev,
+                             "steps": steps, "message": msg[:200]})
+                if progress:
+                    progress(f"  {scene_name:24s} R_T T_g {rate:7.0e} /s {method:7s} "
+                             f"{'ok  ' if ok else 'FAIL'} {wall:7.2f} s steps {steps:6d} "
+                             f"nfev {nfev:7d}")
+    return rows
+
+
+# -- output -------------------------------------------------------------------------
+
+
+def _write_csv_json(rows: list[dict], stem: Path) -> None:
+    with open(stem.with_suffix(".csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    stem.with_suffix(".json").write_text(json.dumps(rows, indent=1))
+
+
+def plot_work_precision(points: list[Point], png: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenes = list(dict.fromkeys(p.scene for p in points))
+    fig, axes = plt.subplots(2, len(scenes), figsize=(5 * len(scenes), 8), squeeze=False,
+                             constrained_layout=True)
+    for col, scene in enumerate(scenes):
+        for method in dict.fromkeys(p.method for p in points):
+            ps = [p for p in points if p.scene == scene and p.method == method and p.finished]
+            if not ps:
+                continue
+            t = [1e3 * p.wall for p in ps]
+            axes[0, col].loglog(t, [max(p.error_rel, 1e-17) for p in ps], "o-", label=method)
+            axes[1, col].loglog([p.rtol for p in ps], [max(p.error_tol_units, 1e-3) for p in ps],
+                                "o-", label=method)
+        axes[0, col].set(title=scene, xlabel="wall time per run [ms]",
+                         ylabel="max relative error")
+        axes[1, col].set(xlabel="requested rtol", ylabel="error [tolerance units]")
+        axes[1, col].axhline(5, color="k", lw=0.8, ls="--")
+        for ax in axes[:, col]:
+            ax.grid(True, which="both", alpha=0.3)
+    axes[0, 0].legend()
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+
+
+def plot_stability_map(rows: list[dict], png: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenes = list(dict.fromkeys(r["scene"] for r in rows))
+    fig, axes = plt.subplots(1, len(scenes), figsize=(6 * len(scenes), 4.5), squeeze=False,
+                             constrained_layout=True)
+    for ax, scene in zip(axes[0], scenes):
+        for method in dict.fromkeys(r["method"] for r in rows):
+            rs = [r for r in rows if r["scene"] == scene and r["method"] == method]
+            x = [r["stiffness"] for r in rs]
+            y = [max(r["nfev"], 1) for r in rs]
+            line, = ax.loglog(x, y, "o-", label=method)
+            bad = [(r["stiffness"], max(r["nfev"], 1)) for r in rs if not r["finished"]]
+            if bad:
+                ax.loglog(*zip(*bad), "x", color=line.get_color(), ms=12, mew=2)
+        ax.set(title=f"{scene} (x: did not finish within {STEP_CAP} steps)",
+               xlabel="T_g relaxation rate R_T T_g [1/s]", ylabel="nfev")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0, 0].legend()
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+
+
+def run_bench(out_dir: Path, quick: bool = False, progress=print) -> dict:
+    """Run both benchmarks and write CSV, JSON and PNG files to ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rtols = (1e-3, 1e-6, 1e-9) if quick else RTOLS
+    if progress:
+        progress("work-precision:")
+    points = work_precision(rtols=rtols, repeats=1 if quick else 3, progress=progress)
+    rows = [asdict(p) for p in points]
+    _write_csv_json(rows, out_dir / "work_precision")
+    plot_work_precision(points, out_dir / "work_precision.png")
+    if progress:
+        progress("stability map:")
+    stiff = stability_map([1e2, 1e4, 1e6] if quick else None, progress=progress)
+    _write_csv_json(stiff, out_dir / "stability_map")
+    plot_stability_map(stiff, out_dir / "stability_map.png")
+    return {"work_precision": rows, "stability_map": stiff}
