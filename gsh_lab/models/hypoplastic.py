@@ -36,8 +36,11 @@ from collections.abc import Sequence
 
 from gsh_lab.errors import InputError
 from gsh_lab.material.transport import alpha_bar
-from gsh_lab.models.base import BreakdownEvent, Kernel, ModelLevel
+from gsh_lab.models.base import BreakdownEvent, ModelLevel
 from gsh_lab.models.principal import (
+    ALPHA1_OPTION,
+    ELEMENT_PARAMETERS,
+    ElementKernel,
     common_events,
     consolidated_state,
     density_and_stiffness,
@@ -47,26 +50,15 @@ from gsh_lab.models.principal import (
 )
 
 
-class HypoplasticKernel(Kernel):
+class HypoplasticKernel(ElementKernel):
     """Hot-path evaluation of the hypoplastic equations for one sample."""
 
     def __init__(self, level: HypoplasticLevel, x0: float):
+        super().__init__(level, x0)
         p = level.params.values
-        self.x0 = float(x0)
-        self.B0 = p["B0"]
-        self.xb = p["rho_bar_over_rho_cp"]
-        self.nB = p["B_exponent"]
-        self.inv_BA = 1.0 / p["B_over_A"]
-        self.ab0 = p["alpha_bar0"]
-        self.a_alpha = p["a_alpha"]
-        self.a10 = p["alpha1_bar0"]
-        self.a_alpha1 = p["a_alpha1"]
         self.lf0 = p["lambda0_sqrt_eta10_over_gamma10"]
         self.k_lf = p["a_lambda"] + 0.5 * (p["a_gamma"] - p["a_eta"])
         self.k_f = 0.5 * (p["a_gamma"] - p["a_eta"])
-        self.inv_ratio = 1.0 / p["lambda_over_lambda1"]
-        self.alpha1_term = bool(level.options["alpha1_stress_term"])
-        self.convexity = (2.0 * p["B_over_A"]) ** 0.5
 
     # -- state-only part -------------------------------------------------
     def prepare(self, y, Ta2=0.0):
@@ -148,18 +140,8 @@ class HypoplasticLevel(ModelLevel):
     name = "hypoplastic"
     description = "rate-independent GSH: T_g = f|v_s|, alpha saturated, no P_T or viscous stress"
     state_names = ("eps_1", "eps_2", "eps_3", "u_1", "u_2", "u_3")
-    OPTIONS = {
-        "alpha1_stress_term": (
-            False,
-            "include -alpha1 u*_ij P_Delta in the deviatoric stress [2c-2a] "
-            "(the paper neglects it; with sets I-III it is not small)",
-        ),
-    }
-    PARAMETERS = (
-        "B0", "B_over_A", "rho_bar_over_rho_cp", "B_exponent", "alpha_bar0", "alpha1_bar0",
-        "lambda0_sqrt_eta10_over_gamma10", "lambda_over_lambda1", "a_alpha", "a_alpha1",
-        "a_lambda", "a_eta", "a_gamma",
-    )
+    OPTIONS = ALPHA1_OPTION
+    PARAMETERS = ELEMENT_PARAMETERS
     PREPARATIONS = ("consolidated",)
 
     def kernel(self, x0: float) -> HypoplasticKernel:

@@ -13,7 +13,42 @@ import numpy as np
 
 from gsh_lab.errors import InputError
 from gsh_lab.material.elastic import stiffness_B
-from gsh_lab.models.base import BreakdownEvent
+from gsh_lab.models.base import BreakdownEvent, Kernel
+
+#: parameters every principal-axes level reads (the paper's sets I-III give them)
+ELEMENT_PARAMETERS = (
+    "B0", "B_over_A", "rho_bar_over_rho_cp", "B_exponent", "alpha_bar0", "alpha1_bar0",
+    "lambda0_sqrt_eta10_over_gamma10", "lambda_over_lambda1", "a_alpha", "a_alpha1",
+    "a_lambda", "a_eta", "a_gamma",
+)
+
+#: the model option every principal-axes level has
+ALPHA1_OPTION = {
+    "alpha1_stress_term": (
+        False,
+        "include -alpha1 u*_ij P_Delta in the deviatoric stress [2c-2a] "
+        "(the paper neglects it; with sets I-III it is not small)",
+    ),
+}
+
+
+class ElementKernel(Kernel):
+    """The constants every principal-axes kernel reads, resolved once per sample."""
+
+    def __init__(self, level, x0: float):
+        p = level.params.values
+        self.x0 = float(x0)
+        self.B0 = p["B0"]
+        self.xb = p["rho_bar_over_rho_cp"]
+        self.nB = p["B_exponent"]
+        self.inv_BA = 1.0 / p["B_over_A"]
+        self.ab0 = p["alpha_bar0"]
+        self.a_alpha = p["a_alpha"]
+        self.a10 = p["alpha1_bar0"]
+        self.a_alpha1 = p["a_alpha1"]
+        self.inv_ratio = 1.0 / p["lambda_over_lambda1"]
+        self.alpha1_term = bool(level.options["alpha1_stress_term"])
+        self.convexity = (2.0 * p["B_over_A"]) ** 0.5
 
 _E = math.e
 R_MIN = 1e-12  # floor of r and (x - x_bar) when evaluating outside the density window

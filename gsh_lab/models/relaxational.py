@@ -39,8 +39,11 @@ import math
 from collections.abc import Sequence
 
 from gsh_lab.errors import InputError
-from gsh_lab.models.base import BreakdownEvent, Kernel, ModelLevel
+from gsh_lab.models.base import BreakdownEvent, ModelLevel
 from gsh_lab.models.principal import (
+    ALPHA1_OPTION,
+    ELEMENT_PARAMETERS,
+    ElementKernel,
     common_events,
     consolidated_state,
     density_and_stiffness,
@@ -53,24 +56,15 @@ _T_FLOOR = 1e-300  # T_g enters divisions (h^2 = 1 + g/T_g) only through this fl
 _T_REG = 1e-3  # the ambient source R_T T_a^2 ~ 1/T_g is evaluated at T_g >= _T_REG T_a
 
 
-class RelaxationalKernel(Kernel):
+class RelaxationalKernel(ElementKernel):
     """Hot-path evaluation of the relaxational equations for one sample."""
 
     def __init__(self, level: RelaxationalLevel, x0: float):
+        super().__init__(level, x0)
         p = level.params.values
-        self.x0 = float(x0)
-        self.B0 = p["B0"]
-        self.xb = p["rho_bar_over_rho_cp"]
-        self.nB = p["B_exponent"]
-        self.inv_BA = 1.0 / p["B_over_A"]
-        self.ab0 = p["alpha_bar0"]
-        self.a_alpha = p["a_alpha"]
-        self.a10 = p["alpha1_bar0"]
-        self.a_alpha1 = p["a_alpha1"]
         f0 = p["f0"]
         self.L0 = p["lambda0_sqrt_eta10_over_gamma10"] / f0  # lambda0 [1/s per unit T_g]
         self.k_l = p["a_lambda"]
-        self.inv_ratio = 1.0 / p["lambda_over_lambda1"]
         self.F0 = f0 * f0  # f0^2 [s^2]
         self.k_f2 = p["a_gamma"] - p["a_eta"]
         self.RT0 = p["R_T0"]
@@ -78,8 +72,6 @@ class RelaxationalKernel(Kernel):
         self.g01 = p["gamma0_over_gamma1"]
         self.Talpha = p["T_alpha"]
         self.z = p["zeta1_over_eta1"]
-        self.alpha1_term = bool(level.options["alpha1_stress_term"])
-        self.convexity = (2.0 * p["B_over_A"]) ** 0.5
 
     def prepare(self, y, Ta2=0.0):
         x, r, B, dlnB, A = density_and_stiffness(
@@ -179,17 +171,8 @@ class RelaxationalLevel(ModelLevel):
         "no P_T or viscous stress"
     )
     state_names = ("eps_1", "eps_2", "eps_3", "u_1", "u_2", "u_3", "T_g")
-    OPTIONS = {
-        "alpha1_stress_term": (
-            False,
-            "include -alpha1 u*_ij P_Delta in the deviatoric stress [2c-2a] "
-            "(the paper neglects it; with sets I-III it is not small)",
-        ),
-    }
-    PARAMETERS = (
-        "B0", "B_over_A", "rho_bar_over_rho_cp", "B_exponent", "alpha_bar0", "alpha1_bar0",
-        "lambda0_sqrt_eta10_over_gamma10", "lambda_over_lambda1", "a_alpha", "a_alpha1",
-        "a_lambda", "a_eta", "a_gamma",
+    OPTIONS = ALPHA1_OPTION
+    PARAMETERS = ELEMENT_PARAMETERS + (
         "f0", "R_T0", "a_b", "gamma0_over_gamma1", "T_alpha", "zeta1_over_eta1",
     )
     PREPARATIONS = ("consolidated", "at_rest")
