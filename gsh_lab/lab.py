@@ -72,11 +72,21 @@ class RunResult:
         return all(s.ok for s in self.samples)
 
 
-def observe(system: ElementSystem, params, t: float, y) -> dict[str, float]:
-    """All scalar outputs at one state (compression-positive, SI)."""
+#: outputs that need the solved strain rates (the rest are functions of the state alone)
+RATE_DEPENDENT = frozenset({"T_g"})
+
+
+def observe(system: ElementSystem, params, t: float, y, rates: bool = True) -> dict[str, float]:
+    """All scalar outputs at one state (compression-positive, SI). With ``rates=False``
+    the strain rates are not solved (the cached ones stand in): only outputs outside
+    :data:`RATE_DEPENDENT` are then exact."""
     k = system.kernel
+    y = list(map(float, y))
     c = k.prepare(y, system.Ta2)
-    v, _, _, _ = system.solve_rates(t, y, c, guess=system._v_cache)
+    if rates:
+        v, _, _, _ = system.solve_rates(t, y, c, guess=system._v_cache)
+    else:
+        v = system._v_cache
     s1, s2, s3 = (float(s) for s in k.stress(c))
     e1, e2, e3 = (float(e) for e in to_user(y[:3]))
     obs = {k_: float(val) for k_, val in k.observe(c, v).items()}
@@ -136,8 +146,10 @@ def _condition_event(cond: Condition, system, params) -> Event:
         def g(t, y):
             return t - cond.value
     else:
+        needs_rates = cond.variable in RATE_DEPENDENT
+
         def g(t, y):
-            return observe(system, params, t, y)[cond.variable] - cond.value
+            return observe(system, params, t, y, needs_rates)[cond.variable] - cond.value
     verb = cond.kind.replace("_", " ")
     return Event(
         f"until_{cond.variable}", g, direction, "until",

@@ -152,10 +152,10 @@ class ElementSystem:
         return worst
 
     # -- rates ---------------------------------------------------------------
-    def solve_rates(self, t, y, c=None, guess=None):
+    def solve_rates(self, t, y, c=None, guess=None, need_J=False):
         """Principal strain rates (tension-positive) with the stress targets held.
 
-        Returns ``(v, ydot, sdot, J)``.
+        Returns ``(v, ydot, sdot, J)``; ``J = d sdot/d v`` only if ``need_J`` (else None).
         """
         k = self.kernel
         if c is None:
@@ -166,7 +166,7 @@ class ElementSystem:
             if i not in S:
                 v[i] = self._v_known[i]
         if not S:
-            ydot, sdot, J = k.evaluate(c, v)
+            ydot, sdot, J = k.evaluate(c, v, need_J)
             return v, ydot, sdot, J
         W = self.W
         goal = [self.drives[i].rate for i in S]
@@ -193,7 +193,7 @@ class ElementSystem:
             vmax = max(abs(a) for a in v)
             if step <= 1e-13 * vmax or vmax == 0.0:
                 converged = True
-                ydot, sdot, J = k.evaluate(c, v)
+                ydot, sdot, J = k.evaluate(c, v, need_J)
                 break
         self.converged = converged
         if not converged:
@@ -238,6 +238,6 @@ class ElementSystem:
         stress targets can no longer be held by any finite rate (a peak)."""
         if not self.S:
             return 1.0
-        v, _, _, J = self.solve_rates(t, y, guess=self._v_cache)
+        v, _, _, J = self.solve_rates(t, y, guess=self._v_cache, need_J=True)
         rows = [[w[0] * J[0][j] + w[1] * J[1][j] + w[2] * J[2][j] for j in self.S] for w in self.W]
         return _det_small(rows).real

@@ -84,7 +84,7 @@ class HypoplasticKernel(ElementKernel):
         return c[13]
 
     # -- rate-dependent part ---------------------------------------------
-    def evaluate(self, c, v):
+    def evaluate(self, c, v, need_J=True):
         x, _r, oma, _alpha, alpha1, lf, l1f, D, d1, d2, d3, us2, Aq = c[:13]
         cD, wt, diag, cx = c[14], c[15], c[16], c[17]
         v1, v2, v3 = v[0], v[1], v[2]
@@ -101,21 +101,24 @@ class HypoplasticKernel(ElementKernel):
             cD[1] * Ddot + wt[1] * S + diag * dd2 + cx[1] * xdot,
             cD[2] * Ddot + wt[2] * S + diag * dd3 + cx[2] * xdot,
         ]
-        # derivative of sdot with respect to v_j (vs is not differentiable at v* = 0: use 0 there)
-        if vs.real > 0.0:
-            g = (w1 / vs, w2 / vs, w3 / vs)
-        else:
-            g = (0.0, 0.0, 0.0)
-        d = (d1, d2, d3)
-        third = oma / 3.0
+        if not need_J:
+            return ydot, sdot, None
+        # d sdot_i/d v_j = cD_i dDdot/dv_j + wt_i dS/dv_j + diag d(du*_i)/dv_j - cx_i x, with
+        # dv_s/dv_j = v*_j/v_s (v_s is not differentiable at v* = 0: 0 there)
+        g1, g2, g3 = (w1 / vs, w2 / vs, w3 / vs) if vs.real > 0.0 else (0.0, 0.0, 0.0)
+        l1D, lus = l1f * D, lf * us2
+        a = (-oma + alpha1 * d1 - l1D * g1, -oma + alpha1 * d2 - l1D * g2,
+             -oma + alpha1 * d3 - l1D * g3)  # dDdot/dv_j
+        b = (Aq * (oma * d1 - lus * g1), Aq * (oma * d2 - lus * g2),
+             Aq * (oma * d3 - lus * g3))  # dS/dv_j
+        g = (g1, g2, g3)
+        dl = diag * lf
+        base = -diag * oma / 3.0
         J = []
-        for i in range(3):
-            row = []
-            for j in range(3):
-                dDdot = -oma + alpha1 * d[j] - l1f * D * g[j]
-                ddd_ij = (oma if i == j else 0.0) - third - lf * d[i] * g[j]
-                dS = Aq * (oma * d[j] - lf * us2 * g[j])
-                row.append(cD[i] * dDdot + wt[i] * dS + diag * ddd_ij - cx[i] * x)
+        for i, di in enumerate((d1, d2, d3)):
+            ci, wi, ei = cD[i], wt[i], base - cx[i] * x
+            row = [ci * a[j] + wi * b[j] - dl * di * g[j] + ei for j in range(3)]
+            row[i] += diag * oma
             J.append(row)
         return ydot, sdot, J
 

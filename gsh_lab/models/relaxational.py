@@ -117,7 +117,7 @@ class RelaxationalKernel(ElementKernel):
     def stress(self, c):
         return c[13]
 
-    def evaluate(self, c, v):
+    def evaluate(self, c, v, need_J=True):
         x, _r, oma, _alpha, alpha1, lamT, lam1T, D, d1, d2, d3, _us2, Aq = c[:13]
         cD, wt, diag, cx, cT, Tdot0, RrF = c[14], c[15], c[16], c[17], c[18], c[19], c[20]
         v1, v2, v3 = v[0], v[1], v[2]
@@ -135,19 +135,18 @@ class RelaxationalKernel(ElementKernel):
             cD[1] * Ddot + wt[1] * S + diag * dd2 + cx[1] * xdot + cT[1] * Tdot,
             cD[2] * Ddot + wt[2] * S + diag * dd3 + cx[2] * xdot + cT[2] * Tdot,
         ]
-        d = (d1, d2, d3)
-        w = (w1, w2, w3)
-        third = oma / 3.0
+        if not need_J:
+            return ydot, sdot, None
+        a = (-oma + alpha1 * d1, -oma + alpha1 * d2, -oma + alpha1 * d3)  # dDdot/dv_j
+        b = (Aq * oma * d1, Aq * oma * d2, Aq * oma * d3)  # dS/dv_j
+        zv = z * vll
+        e = (2.0 * RrF * (w1 + zv), 2.0 * RrF * (w2 + zv), 2.0 * RrF * (w3 + zv))  # dTdot/dv_j
+        base = -diag * oma / 3.0
         J = []
         for i in range(3):
-            row = []
-            for j in range(3):
-                dDdot = -oma + alpha1 * d[j]
-                ddd_ij = (oma if i == j else 0.0) - third
-                dS = Aq * oma * d[j]
-                dTdot = 2.0 * RrF * (w[j] + z * vll)
-                row.append(cD[i] * dDdot + wt[i] * dS + diag * ddd_ij - cx[i] * x
-                           + cT[i] * dTdot)
+            ci, wi, ti, ei = cD[i], wt[i], cT[i], base - cx[i] * x
+            row = [ci * a[j] + wi * b[j] + ti * e[j] + ei for j in range(3)]
+            row[i] += diag * oma
             J.append(row)
         return ydot, sdot, J
 
