@@ -49,7 +49,8 @@ class LevelComparison:
             f"{'relative':>10s}",
         ]
         for (sample, stage, var), (absd, reld) in self.differences.items():
-            lines.append(f"  {sample:<10s} {stage:<16s} {var:<11s} {absd:12.4g} {reld:10.2e}")
+            rel = f"{reld:10.2e}" if reld == reld else f"{'-':>10s}"  # '-': the lean value is 0
+            lines.append(f"  {sample:<10s} {stage:<16s} {var:<11s} {absd:12.4g} {rel}")
         if self.note:
             lines.append(self.note)
         return "\n".join(lines)

@@ -11,7 +11,8 @@
 #   is negative, T_g runs away, the strain accelerates and the stage stops
 #   (the stress can no longer be held); the cold sample is stable -- h
 #   diverges for small T_g, so u_c ~ h is large, r_T > 0, T_g decays and the
-#   strain stays tiny. alpha is kept saturated (T_alpha = 0) as in the paper
+#   strain stays tiny. (So `gsh-lab run metastability` exits with code 1: the
+#   hot sample's stage stops, as it should.) alpha is kept saturated (T_alpha = 0) as in the paper
 #   (with the illustrative T_alpha, the loss of alpha as T_g falls dominates).
 name: metastability
 description: Held stress above sigma_c, hot versus cold T_g0 (relaxational)
