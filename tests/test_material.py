@@ -114,3 +114,19 @@ def test_critical_state_closed_forms_consistent():
     u_c = (1 - 0.7362636157595035) / 68.32331093706058
     assert cs.u_c == pytest.approx(u_c, rel=1e-13)
     assert cs.Delta_c == pytest.approx(u_c * 40.0 / (68.32331093706058 / 3.8), rel=1e-13)
+
+
+@pytest.mark.parametrize("name", ["I", "II", "III"])
+def test_angle_of_repose_is_below_the_angle_of_stability(name):
+    """tan(phi_re) = sigma_c/(sqrt 2 P_c) < tan(phi_st) = sqrt(A/B) at every density: the
+    critical state is an elastic (convex) solution."""
+    from gsh_lab.material.critical import angle_of_repose, critical_state
+
+    ps = load_parameter_set(name)
+    phi_st = math.degrees(elastic.angle_of_stability(ps["B_over_A"]))
+    for x in np.linspace(ps.rho_lp_ratio + 1e-3, 0.999, 25):
+        phi_re = angle_of_repose(ps, x)
+        assert 0 < phi_re < phi_st
+        cs = critical_state(ps, x)
+        assert math.tan(math.radians(phi_re)) == pytest.approx(
+            cs.sigma_c / (math.sqrt(2) * cs.P_c), rel=1e-12)

@@ -31,7 +31,7 @@ def list_():
 @handles_input_errors
 def show(name, set_values):
     """Values, units and provenance of a set, and what follows from it."""
-    from gsh_lab.material.critical import critical_state
+    from gsh_lab.material.critical import angle_of_repose, critical_state
     from gsh_lab.material.elastic import angle_of_stability
     from gsh_lab.material.parameters import SPECS, load_parameter_set
     from gsh_lab.units import format_quantity
@@ -63,7 +63,7 @@ def show(name, set_values):
                "   phi_repose [deg]")
     for x in (x_lp + 0.002, *(x_lp + f * (1 - x_lp) for f in (0.2, 0.4, 0.6, 0.8)), 0.995):
         cs = critical_state(ps, x)
-        phi_re = math.degrees(math.atan(cs.sigma_c / (math.sqrt(2.0) * cs.P_c)))
+        phi_re = angle_of_repose(ps, x)
         click.echo(f"    {x:10.4f} {ps.void_ratio(x):12.4f} {cs.P_c / 1e3:12.1f} "
                    f"{cs.q_c / 1e3:12.1f} {cs.sigma_r_c / 1e3:14.1f} {cs.friction_angle:13.2f}"
                    f" {phi_re:18.2f}")

@@ -120,6 +120,14 @@ def critical_density_at_radial_stress(
     return brentq(f, lo, hi, xtol=1e-14)
 
 
+def angle_of_repose(params: ParameterSet, x: float) -> float:
+    """Angle of repose at density ``x``, degrees: ``tan(phi_re) = sigma_c/(sqrt(2) P_c)``
+    (Sec. "Angle of Stability and Angle of Repose"); below the angle of stability [sb12]
+    because the critical state is an elastic solution."""
+    cs = critical_state(params, x)
+    return math.degrees(math.atan(cs.sigma_c / (math.sqrt(2.0) * cs.P_c)))
+
+
 def approach_at_constant_density(params: ParameterSet, x: float, Delta0: float, eps_s):
     """Approach to the critical state at constant density [3b-6].
 
