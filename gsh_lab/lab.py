@@ -211,6 +211,11 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
             failed = True
             continue
         rates = [abs(c.value) for c in stage.controls if c.kind == "strain_rate" and c.value]
+        try:  # the shear rate at the stage start, the solved ones included
+            v0 = system.solve_rates(t, list(map(float, y)))[0]
+            rates.append(max(abs(a - sum(v0) / 3.0) for a in v0))
+        except (ArithmeticError, ValueError):
+            pass
         stage_breakdown = level.stage_events(kernel, y, max(rates, default=0.0), stage.T_a)
         events = [
             Event(b.name, (lambda t_, y_, f=b.function: f(list(map(float, y_)))), -1,
@@ -227,8 +232,8 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
                     -1, "breakdown",
                     "the stress target cannot be held: the tangent stiffness of the "
                     f"stress-controlled components fell to {SINGULAR_STIFFNESS_RATIO:g} of its "
-                    "value at the stage start (a peak: beyond it the sample would soften "
-                    "under the prescribed stress)",
+                    "value at the stage start (at a peak the sample would soften under the "
+                    "prescribed stress; in a fast transient no finite rate can follow it)",
                 ))
         events.extend(_condition_event(c, system, params) for c in stage.until)
         if stage.duration is not None:
@@ -247,6 +252,14 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
             failed = True
             continue
         status, message = integ.status, integ.message
+        if (integ.event in ("stress_target_unsolvable", "stress_target_singular")
+                and "T_g" in level.state_names and y[6] < 1e-3 * level.params["T_alpha"]
+                and integ.t_end - t < 1e-3 * max(stage.duration or 1.0, 1.0)):
+            message += (
+                " -- the sample started from rest (T_g ~ 0): alpha(T_g) rises from 0 faster "
+                "than any strain rate can compensate under held stresses; start from a T_g0 "
+                "near f0 times the loading rate, or use the hypoplastic level"
+            )
         if status == COMPLETED and integ.event is None and stage.duration is None:
             status = INCOMPLETE
             message = (f"until condition not met within {MAX_STAGE_DURATION:g} s "

@@ -5,7 +5,7 @@
 #   and Antony).
 # Scene: dense and loose samples, isotropically consolidated to 100 kPa, then
 #   axial compression at a constant rate with the radial stress held. The
-#   critical density at 100 kPa is rho/rho_cp = 0.935 (e = 0.671).
+#   critical density at 100 kPa is rho/rho_cp = 0.933 (e = 0.675).
 # Expected signature: the dense sample peaks, softens and dilates; the loose
 #   one hardens monotonically and contracts; both head for the critical state.
 #   (Set II has a small critical friction angle, about 6 degrees, with the

@@ -4,7 +4,7 @@
 #   Pressure", Fig. 3 (set III was compared to the barodesy model).
 # Scene: dense and loose samples, isotropically consolidated to 100 kPa, then
 #   axial compression at a constant rate with the radial stress held. The
-#   critical density at 100 kPa is rho/rho_cp = 0.928 (e = 0.807).
+#   critical density at 100 kPa is rho/rho_cp = 0.927 (e = 0.808).
 # Expected signature: the dense sample peaks, softens and dilates; the loose
 #   one hardens monotonically and contracts. Set III's critical friction
 #   angle is density independent (29.7 degrees), as the paper assumes with

@@ -15,9 +15,9 @@
 #   after T_a changes -- needs more than this uniform element shows: here the
 #   whole history is carried by the state.)
 #   alpha is kept saturated (T_alpha = 0): with the illustrative T_alpha, the
-#   rise of alpha from 0 when tapping starts under a held stress has no
-#   solution for the rates (the stage stops saying so) -- the sample would
-#   collapse rather than compact.
+#   rise of alpha from 0 when tapping starts under a held stress cannot be
+#   followed by any strain rate (the stage stops at once, saying so) -- the
+#   sample would collapse rather than compact.
 name: compaction_tapping
 description: Loose sample under held isotropic stress and tapping T_a (relaxational)
 material:

@@ -4,12 +4,12 @@
 #   Eqs. 3b-7a to 3b-12.
 # Scene: set I at rho/rho_cp = 0.92 and 500 kPa, drained loading at 1e-4 /s
 #   to q = 150 kPa, then all stresses held for 100 s (creep); reloading to
-#   q = 350 kPa, nearer the critical stress (about 416 kPa here), and held
+#   q = 350 kPa, nearer the critical stress, and held
 #   again. alpha is kept saturated (T_alpha = 0) as in the paper's
 #   calculation; gamma0/gamma1 = 1e-6 (the illustrative value) cuts the
 #   algebraic decay off at late times.
 # Expected signature: during each hold T_g decays algebraically,
-#   T_g = T0/(1 + r_T T0 t) [3b-10] (so T_g t levels off at 1/r_T), while the
+#   T_g = T0/(1 + r_T T0 t) [3b-10] (so T_g t levels off, near 1/r_T), while the
 #   strain grows like ln(t); once gamma1 T_g ~ gamma0 the decay turns
 #   exponential and the strain stops. r_T = R_T (1 - u_s^2/u_c^2) is smaller
 #   the nearer the held stress is to sigma_c [3b-12]: T_g relaxes more slowly

@@ -3,13 +3,13 @@
 # Paper: Jiang & Liu, Sec. "Stability above the Critical Shear Stress".
 # Scene: two samples of set I at rho/rho_cp = 0.92 hold the same anisotropic
 #   stress (axial 1.3 MPa, radial 500 kPa: q = 800 kPa, well above the
-#   critical q of about 450 kPa at this density, but inside the yield
+#   critical q_c = 494 kPa of this density [3b-4a], but inside the yield
 #   surface). One starts with a granular temperature of hypoplastic strength
 #   (T_g0 = 1e-4, what a loading rate of 1e-4 /s leaves), the other with a
 #   quasi-elastic one (T_g0 = 1e-9). All stresses are then held.
 # Expected signature: the hot sample is unstable -- r_T = R_T (1 - u_s^2/u_c^2)
 #   is negative, T_g runs away, the strain accelerates and the stage stops
-#   (the stress can no longer be held); the cold sample is stable -- h
+#   with the T_g runaway event; the cold sample is stable -- h
 #   diverges for small T_g, so u_c ~ h is large, r_T > 0, T_g decays and the
 #   strain stays tiny. (So `gsh-lab run metastability` exits with code 1: the
 #   hot sample's stage stops, as it should.) alpha is kept saturated (T_alpha = 0) as in the paper

@@ -7,9 +7,10 @@
 #   cycle at 1e-4 /s. At 1e-8 /s gamma1 T_g << gamma0: T_g = eta1 v_s^2/gamma0
 #   is quadratically small [TgVs2], alpha ~ 0, and the motion is a sequence of
 #   static (elastic) states. At 1e-4 /s T_g = f v_s (hypoplastic).
-# Expected signature: the slow loop is steeper (about 1/(1 - alpha_bar)
-#   times the fast initial slope) and retraces on reversal (no hysteresis);
-#   the fast loop is flatter and does not retrace.
+# Expected signature: the slow loop is several times steeper (elastic, with
+#   alpha ~ 0; the fast loop also loses the factor 1 - alpha_bar of its stress
+#   as T_g rises from rest: measured about 8 times) and retraces on reversal
+#   (no hysteresis); the fast loop is flatter and does not retrace.
 name: quasi_elastic
 description: Slow (1e-8 /s) against fast (1e-4 /s) load/unload from rest (relaxational)
 material: {parameter_set: I}

@@ -6,7 +6,7 @@
 #   = 1.2247e-4) into the critical state; then an ambient temperature T_a
 #   (vibration, tapping) is switched on at T_a = T_c, raised to 2 T_c, the
 #   shear rate is doubled at that T_a, and T_a is switched off again. Each
-#   stage runs until q and e are stationary.
+#   stage runs until q and T_g are stationary.
 #   alpha saturated (T_alpha = 0) and h = 1 (gamma0 = 0), as Eq. 3b-8 assumes.
 # Expected signature: T_g^2 = T_c^2 + T_a^2 and
 #   u_c'^2/u_c^2 = Delta_c'/Delta_c = sigma_c'/sigma_c = 1/(1 + T_a^2/T_c^2):

@@ -72,7 +72,10 @@ def test_stress_target_beyond_the_peak():
     # ramp the axial stress of a dense sample: past its peak strength no rate can hold it
     stages = ("- name: ramp\n  control: {axial: {stress_rate: 1 kPa/s}, radial: {stress: hold}}\n"
               "  duration: 2000 s\n" + AFTER)
-    st, result = _stopped(protocol_text(sample(x0=0.95), stages), "stress_target_singular")
+    # a 1 kPa/s ramp strains at ~1e-5 /s, below the hypoplastic range: auto would pick the
+    # relaxational level; the peak is a property of the hypoplastic one, forced here
+    st, result = _stopped(protocol_text(sample(x0=0.95), stages, model="level: hypoplastic"),
+                          "stress_target_singular")
     assert "cannot be held" in st.message
     # the strain-controlled test peaks at the same q (drained, same sample)
     ref = run_text(protocol_text(sample(x0=0.95), drained_stage("10 %", points=2001)))

@@ -45,3 +45,10 @@ def test_held_stress_stage_needs_a_richer_level(tmp_path):
     assert res.exit_code == 2
     assert "creep.yaml: stages[0].control:" in res.output
     assert "the hypoplastic level cannot describe it" in res.output
+
+
+def test_validate_every_shipped_protocol():
+    for name in shipped_files("protocols"):
+        res = CliRunner().invoke(cli, ["validate", name])
+        assert res.exit_code == 0, (name, res.output)
+        assert f"{name}.yaml: ok" in res.output

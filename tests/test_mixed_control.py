@@ -79,7 +79,8 @@ def test_true_triaxial_holds_two_different_stresses():
 def test_ramped_stress_follows_its_target():
     stages = ("- control: {axial: {stress_rate: 0.5 kPa/s}, radial: {stress: hold}}\n"
               "  duration: 400 s\n  output: {points: 41}\n")
-    st = run_text(protocol_text(sample(x0=0.95), stages, solver="rtol: 1e-8")).samples[0].stages[0]
+    st = run_text(protocol_text(sample(x0=0.95), stages, solver="rtol: 1e-8",
+                                model="level: hypoplastic")).samples[0].stages[0]
     assert st.ok, st.message
     target = 5e5 + 500.0 * st.data["time"]
     assert np.abs(st.data["sigma_zz"] / target - 1).max() < 1e-6

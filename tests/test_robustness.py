@@ -123,3 +123,57 @@ def test_bad_command_line_values(tmp_path, args, expected):
     assert res.exit_code == 2, res.output
     assert expected in res.output
     assert list(tmp_path.iterdir()) == []
+
+
+def _level(stages, **kw):
+    return build_scene(parse_protocol_text(protocol_text(sample(x0=0.93), stages, **kw),
+                                           "t.yaml")).level.name
+
+
+def test_level_rule_uses_the_shear_rate():
+    iso = _stage("{xx: {strain_rate: 1e-4 /s}, yy: {strain_rate: 1e-4 /s}, zz: {strain_rate: 1e-4 /s}}",
+                 "duration: 10 s")
+    assert _level(iso) == "relaxational"  # v_s = 0: no shear heating, T_c from v_ll only
+    slow_ramp = _stage("{axial: {stress_rate: 1 Pa/s}, radial: {stress: hold}}", "duration: 10 s")
+    assert _level(slow_ramp) == "relaxational"
+    fast = _stage("{axial: {strain_rate: 1e-3 /s}, radial: {stress: hold}}", "duration: 10 s")
+    assert _level(fast) == "hypoplastic"
+
+
+def test_no_false_runaway_when_a_stress_ramp_starts_from_rest():
+    stages = _stage("{axial: {stress_rate: 1 kPa/s}, radial: {stress: hold}}", "duration: 20 s")
+    text = protocol_text(sample(x0=0.93), stages, overrides="T_alpha: 0",
+                         model="level: relaxational")
+    st = run_text(text).samples[0].stages[0]
+    assert st.event != "T_g_runaway", st.message
+
+
+def test_repeat_blocks_are_capped():
+    text = protocol_text(sample(x0=0.93), """
+- repeat: 100000000
+  stages:
+    - control: {axial: {strain_rate: 1e-4 /s}, radial: {stress: hold}}
+      duration: 1 s
+""")
+    with pytest.raises(InputError, match=r"stages\[0\].repeat: the protocol expands to more than"):
+        parse_protocol_text(text, "t.yaml")
+
+
+def test_first_stage_p_value_must_match():
+    text = protocol_text(sample(x0=0.93), _stage(
+        "{axial: {strain_rate: 1e-4 /s}, radial: {p: 400 kPa}}", "duration: 1 s"))
+    with pytest.raises(InputError, match=r"stages\[0\].control.radial: holds p at 400000 Pa"):
+        build_scene(parse_protocol_text(text, "t.yaml"))
+
+
+@pytest.mark.parametrize("key, line", [("T_a", "  T_a: 10\n"), ("T_g0", None)])
+def test_temperatures_are_bounded(key, line):
+    if key == "T_a":
+        text = protocol_text(sample(x0=0.93), _stage(
+            "{axial: {strain_rate: 1e-4 /s}, radial: {stress: hold}}", "duration: 1 s") + line)
+    else:
+        text = protocol_text(sample(x0=0.93).replace("stress:", "T_g0: 1e200\n  stress:"),
+                             _stage("{axial: {strain_rate: 1e-4 /s}, radial: {stress: hold}}",
+                                    "duration: 1 s"))
+    with pytest.raises(InputError, match=f"{key} must lie in"):
+        parse_protocol_text(text, "t.yaml")

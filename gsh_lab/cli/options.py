@@ -53,7 +53,7 @@ set_option = click.option(
 )
 level_option = click.option(
     "--level", default=None, metavar="LEVEL",
-    help="Model level (auto, hypoplastic); overrides the protocol's.",
+    help="Model level (auto, hypoplastic, relaxational); overrides the protocol's.",
 )
 method_option = click.option(
     "--method", default=None, metavar="METHOD",

@@ -69,6 +69,16 @@ def run(protocol, output, parameter_set, set_values, plot_path, level, method, r
     prot = load_protocol(protocol)
     overrides = parse_set_options(set_values)
     scene = build_scene(prot, parameter_set, overrides, level, method, rtol)
+    if compare:
+        from gsh_lab.compare import next_richer
+        from gsh_lab.models import LEVELS
+
+        richer = next_richer(scene.level.name)
+        missing = [p for p in (LEVELS[richer].PARAMETERS if richer else ())
+                   if p not in scene.params.values]
+        if missing:
+            fail_input(f"--compare-levels: level '{richer}' needs {', '.join(missing)}, which "
+                       f"parameter set '{scene.params.name}' lacks")
     for w in scene.warnings:
         click.echo(f"warning: {w}", err=True)
     if not quiet:

@@ -18,7 +18,17 @@ def _describe_control(ctl) -> str:
         return f"strain rate {ctl.value:g} /s"
     if ctl.kind == "stress":
         return "stress held" if ctl.value is None else f"stress held at {ctl.value / 1e3:g} kPa"
+    if ctl.kind == "p":
+        return "p held" if ctl.value is None else f"p held at {ctl.value / 1e3:g} kPa"
+    if ctl.kind == "volume":
+        return "volume held (isochoric)"
     return f"stress rate {ctl.value / 1e3:g} kPa/s"
+
+
+def _describe_condition(c) -> str:
+    if c.kind == "stationary":
+        return f"{', '.join(c.variables)} stationary per {c.variable} (below {c.value:g})"
+    return f"{c.variable} {c.kind.replace('_', ' ')} {c.value:g}"
 
 
 @click.command()
@@ -46,7 +56,7 @@ def validate(protocol, parameter_set, set_values, level):
     for st in scene.stages:
         ctl = ", ".join(f"{c}: {_describe_control(k)}" for c, k in zip(("xx", "yy", "zz"),
                                                                        st.controls))
-        ends = [f"{c.variable} {c.kind.replace('_', ' ')} {c.value:g}" for c in st.until]
+        ends = [_describe_condition(c) for c in st.until]
         if st.duration is not None:
             ends.append(f"after {st.duration:g} s")
         click.echo(f"  stage {st.name}: {ctl}; ends {' or '.join(ends)}")

@@ -223,7 +223,10 @@ class RelaxationalLevel(ModelLevel):
     def stage_events(self, kernel, y0, rate_scale, T_a):
         """``T_g`` runaway: above the critical shear stress a held stress makes
         ``r_T = R_T (1 - u_s^2/u_c^2)`` negative and ``T_g`` blows up in finite time."""
-        scale = max(float(y0[6]), self.params["f0"] * rate_scale, T_a, 1e-300)
+        p = self.params
+        # floor: T_g well into the hypoplastic range (a stage may start from rest)
+        floor = max(100.0 * max(p["T_alpha"], p["gamma0_over_gamma1"]), 1e-6)
+        scale = max(float(y0[6]), p["f0"] * rate_scale, T_a, floor)
         limit = self.RUNAWAY_FACTOR * scale
 
         def runaway(y):

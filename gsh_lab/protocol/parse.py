@@ -194,8 +194,10 @@ def _sample(name: str, node, path: str) -> SampleSpec:
     T_g0 = None
     if "T_g0" in node:
         T_g0 = parse_quantity(node["T_g0"], "dimensionless", f"{path}.T_g0")
-        if T_g0 < 0.0:
-            raise InputError(f"T_g0 must not be negative, got {T_g0:g}", path=f"{path}.T_g0")
+        if not 0.0 <= T_g0 <= 1.0:
+            raise InputError(
+                f"T_g0 must lie in [0, 1] (units of f0/s: 1 is a shear rate of 1/s), got {T_g0:g}",
+                path=f"{path}.T_g0")
     return SampleSpec(name=name, density=DensitySpec(kind, value), stress=stress,
                       preparation=prep, T_g0=T_g0)
 
@@ -223,6 +225,7 @@ def _component(node, path: str) -> ComponentControl:
 
 RADIAL_KINDS = ("p", "volume")
 MAX_POINTS = 100_000  # output points per stage
+MAX_STAGES = 10_000  # stages after expanding repeat blocks
 
 
 def _radial_invariant(node, path: str) -> ComponentControl | None:
@@ -351,6 +354,9 @@ def _stages(nodes, path: str, names: set, suffix: str = "") -> list[StageSpec]:
                                  path=f"{here}.repeat")
             for k in range(1, n + 1):
                 out.extend(_stages(node["stages"], f"{here}.stages", names, f"{suffix}_{k}"))
+                if len(out) > MAX_STAGES:
+                    raise InputError(f"the protocol expands to more than {MAX_STAGES} stages",
+                                     path=f"{here}.repeat")
         else:
             out.append(_stage(node, here, names, suffix, len(out)))
     return out
@@ -385,8 +391,10 @@ def _stage(node, path: str, names: set, suffix: str = "", index: int = 0) -> Sta
         raise InputError("a stage needs a 'duration' or an 'until' condition", path=path)
     output = _output(node.get("output"), f"{path}.output")
     T_a = parse_quantity(node.get("T_a", 0.0), "dimensionless", f"{path}.T_a")
-    if T_a < 0.0:
-        raise InputError(f"T_a must not be negative, got {T_a:g}", path=f"{path}.T_a")
+    if not 0.0 <= T_a <= 1.0:
+        raise InputError(
+            f"T_a must lie in [0, 1] (units of f0/s: 1 is a shear rate of 1/s), got {T_a:g}",
+            path=f"{path}.T_a")
     return StageSpec(name, controls, duration, until, output, path, T_a)
 
 

@@ -13,10 +13,14 @@ Model-level rule ("model no more than a scene needs")
 * **hypoplastic** -- every stage is driven by a strain rate or a stress rate
   on at least one component, no stage has an ambient temperature ``T_a``, no
   sample starts with a granular temperature of its own (``T_g0``, ``at_rest``),
-  and every imposed strain rate is in the hypoplastic range: ``f0 |rate| >=
-  100 max(T_alpha, gamma0/gamma1)`` (where ``alpha`` is saturated to 1 % and
-  ``h = 1`` to 1 %; 1e-4 /s with the illustrative values), or ``|rate| >= 1e-5 /s``
-  for a set without those values.
+  and every stage shears in the hypoplastic range: ``f0 rate >= 100
+  max(T_alpha, gamma0/gamma1)`` (where ``alpha`` is saturated to 1 % and ``h = 1``
+  to 1 %; 1e-4 /s with the illustrative values), or ``rate >= 1e-5 /s`` for a
+  set without those values. The rate is that of ``T_c``,
+  ``sqrt(v_s^2 + (zeta1/eta1) v_ll^2)``, where all components are strain
+  controlled (so isotropic compression counts as slow); the largest imposed
+  strain rate where some are; and ``|stress rate|/K`` (``K`` the initial tangent
+  modulus) for stages driven by stress rates only.
 * **relaxational** -- otherwise: a held stress with no driving rate (creep,
   relaxation), any ``T_a`` (vibration, tapping), a prescribed ``T_g0`` or a
   sample at rest, or rates below the hypoplastic range (the quasi-elastic
@@ -29,6 +33,7 @@ The reason for the choice is stored in the result file.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -102,6 +107,49 @@ def hypoplastic_min_rate(params: ParameterSet) -> float:
     return HYPOPLASTIC_MARGIN * max(Ta, g) / f0
 
 
+def _stage_shear_rate(stage: StageSpec, params: ParameterSet, moduli: list[float]) -> float | None:
+    """A shear-rate scale [1/s] of a stage, to compare with the hypoplastic range.
+
+    All components strain controlled: ``sqrt(v_s^2 + (zeta1/eta1) v_ll^2)`` of the imposed
+    rates (what sets ``T_c``). Some strain controlled: the largest imposed rate. Driven by
+    stress rates only: ``|stress rate| / K``, ``K`` the smallest initial tangent modulus of
+    the samples (an estimate). None if nothing drives the stage.
+    """
+    xx, yy, zz = stage.controls
+    if xx.kind == "volume":
+        rates = [-zz.value / 2.0, -zz.value / 2.0, zz.value]
+    else:
+        rates = [c.value if c.kind == "strain_rate" else None for c in stage.controls]
+    known = [r for r in rates if r is not None]
+    if len(known) == 3:
+        vll = sum(known)
+        vs2 = sum((r - vll / 3.0) ** 2 for r in known)
+        return math.sqrt(vs2 + (params.get("zeta1_over_eta1") or 0.0) * vll**2)
+    if any(known):
+        return max(abs(r) for r in known)
+    stress_rates = [abs(c.value) for c in stage.controls if c.kind == "stress_rate" and c.value]
+    if stress_rates and moduli:
+        return max(stress_rates) / min(moduli)
+    return None
+
+
+def _initial_moduli(protocol: Protocol, params: ParameterSet) -> list[float]:
+    """``dP/dDelta = 1.5 (1 - alpha_bar) B sqrt(Delta0)`` of each sample at its start."""
+    from gsh_lab.material.critical import coefficients
+
+    out = []
+    for spec in protocol.samples:
+        try:
+            x0 = _initial_density(spec, params, "")
+            c = coefficients(params, x0)
+            p0 = sum(spec.stress) / 3.0
+            D0 = (p0 / ((1.0 - c.alpha) * c.B)) ** (2.0 / 3.0)
+            out.append(1.5 * (1.0 - c.alpha) * c.B * math.sqrt(D0))
+        except (InputError, ArithmeticError, ValueError, TypeError):
+            continue  # the sample's own checks report it
+    return out
+
+
 def level_requirements(protocol: Protocol, params: ParameterSet) -> list[tuple[str, str, bool]]:
     """Why a scene needs more than the hypoplastic level: ``(path, reason, hard)``.
 
@@ -109,6 +157,7 @@ def level_requirements(protocol: Protocol, params: ParameterSet) -> list[tuple[s
     """
     out = []
     v_min = hypoplastic_min_rate(params)
+    moduli = _initial_moduli(protocol, params)
     for stage in protocol.stages:
         where = f"{stage.path} ({stage.name})"
         if not stage_is_driven(stage):
@@ -116,9 +165,9 @@ def level_requirements(protocol: Protocol, params: ParameterSet) -> list[tuple[s
                         "relaxes through T_g (creep)", True))
         if stage.T_a > 0.0:
             out.append((f"{stage.path}.T_a", f"{where} has an ambient temperature T_a", True))
-        rates = [abs(c.value) for c in stage.controls if c.kind == "strain_rate" and c.value]
-        if rates and max(rates) < v_min:
-            out.append((f"{stage.path}.control", f"{where} strains at {max(rates):g} /s, below "
+        rate = _stage_shear_rate(stage, params, moduli)
+        if rate is not None and rate < v_min:
+            out.append((f"{stage.path}.control", f"{where} shears at about {rate:.3g} /s, below "
                         f"the hypoplastic range (>= {v_min:g} /s)", False))
     for sample in protocol.samples:
         if sample.preparation == "at_rest" or sample.T_g0:
@@ -261,6 +310,15 @@ def build_scene(
 
     first = protocol.stages[0]
     for spec in protocol.samples:
+        xx = first.controls[0]
+        if xx.kind == "p" and xx.value is not None:
+            have = sum(spec.stress) / 3.0
+            if abs(xx.value - have) > 1e-9 * have:
+                raise InputError(
+                    f"holds p at {xx.value:g} Pa but sample '{spec.name}' starts at p = "
+                    f"{have:g} Pa (use 'p: hold', or a stress_rate stage to get there)",
+                    src, f"{first.path}.control.radial",
+                )
         for comp, ctl in enumerate(first.controls):
             if ctl.kind == "stress" and ctl.value is not None:
                 have = spec.stress[comp]

@@ -72,7 +72,7 @@ class StageIntegration:
         if self.solution is None or t1 <= t0:
             return np.array([t0]), self.y_end[:, None].copy()
         if log_from is not None and log_from < t1 - t0:
-            n = max(int(points or 2), 3)
+            n = max(int(points or 2), 2)
             t = np.concatenate([[t0], t0 + np.geomspace(log_from, t1 - t0, n - 1)])
             t[-1] = t1
         elif every is not None:
