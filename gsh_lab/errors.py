@@ -6,9 +6,8 @@ Contract
   line override) is wrong. It always knows *where*: the file and the key path
   inside it, and renders as one line ``file: key.path: message``. The CLI
   turns it into exit code 2 and writes nothing.
-* :class:`PhysicsBreakdown` -- raised inside a model level when the physics or
-  the numerics leave their domain (used to stop a stage with a stated reason;
-  results up to that point are kept). The CLI reports it with exit code 1.
+* Physics or numerics breaking down is not an exception: a stage ends with a
+  status and a reason (:mod:`gsh_lab.solver.stage`), and the CLI exits with 1.
 """
 
 from __future__ import annotations
@@ -35,22 +34,3 @@ class InputError(GshLabError):
             parts.append(self.path)
         parts.append(self.message)
         return ": ".join(parts)
-
-    def located(self, source: str | None = None, prefix: str | None = None) -> InputError:
-        """Return a copy with the source set (if missing) and ``prefix`` prepended to the path."""
-        path = self.path
-        if prefix:
-            if path is None:
-                path = prefix
-            else:
-                path = prefix + (path if path.startswith("[") else "." + path)
-        return InputError(self.message, self.source or source, path)
-
-
-class PhysicsBreakdown(GshLabError):
-    """The physics or numerics broke down; ``reason`` is a short machine tag."""
-
-    def __init__(self, reason: str, message: str):
-        self.reason = reason
-        self.message = message
-        super().__init__(message)

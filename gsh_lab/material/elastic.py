@@ -44,11 +44,6 @@ def stiffness_B(x, B0, rho_bar_ratio, exponent=0.15):
     return B0 * ((x - rho_bar_ratio) / (1.0 - x)) ** exponent
 
 
-def dlnB_dx(x, rho_bar_ratio, exponent=0.15):
-    """``d ln B / d x`` of [2b-4], with ``x = rho/rho_cp``."""
-    return exponent * (1.0 / (x - rho_bar_ratio) + 1.0 / (1.0 - x))
-
-
 def shear_stiffness_A(B, B_over_A):
     """Shear stiffness ``A = B / (B/A)`` [Pa]; the paper takes ``B/A`` density independent."""
     return B / B_over_A

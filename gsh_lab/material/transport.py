@@ -12,11 +12,6 @@ all work.
 from __future__ import annotations
 
 
-def void_fraction_r(x):
-    """``r = 1 - rho/rho_cp`` [DD]."""
-    return 1.0 - x
-
-
 def alpha_bar(x, alpha_bar0, a_alpha):
     """Saturated softening coefficient ``alpha_bar = alpha_bar0 r^a_alpha`` [DD]."""
     return alpha_bar0 * (1.0 - x) ** a_alpha
@@ -37,11 +32,6 @@ def lambda_f(x, lambda0_f0, a_lambda, a_eta, a_gamma, h=1.0):
     (dimensionless: in the hypoplastic level ``lambda T_g = lambda f |v_s|``).
     """
     return lambda0_f0 * (1.0 - x) ** (a_lambda + 0.5 * (a_gamma - a_eta)) / h
-
-
-def lambda_f_exponent(a_lambda, a_eta, a_gamma):
-    """Exponent of ``r`` in :func:`lambda_f`."""
-    return a_lambda + 0.5 * (a_gamma - a_eta)
 
 
 def temperature_saturation(T_g, T_alpha):

@@ -120,7 +120,6 @@ class ElementSystem:
         self._v_cache = self._initial_guess()
         self.newton_failures = 0
         self.newton_iterations = 0
-        self.rhs_calls = 0
         self.converged = True  # did the last rate solve converge?
 
     def _initial_guess(self):
@@ -209,7 +208,6 @@ class ElementSystem:
 
     def rhs(self, t, y):
         """``dy/dt`` as a numpy array (the function handed to the ODE solver)."""
-        self.rhs_calls += 1
         try:
             v, ydot, _, _ = self.solve_rates(t, y.tolist())  # Python floats: faster; x/0 raises
         except (OverflowError, ZeroDivisionError):

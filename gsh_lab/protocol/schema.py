@@ -11,9 +11,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-#: principal components in order; 'axial' is zz, 'radial' is xx and yy
-COMPONENTS = ("xx", "yy", "zz")
-
 
 @dataclass(frozen=True)
 class MaterialSpec:
