@@ -158,7 +158,6 @@ def _condition_event(cond: Condition, system, params) -> Event:
 
 
 def _drives(stage: StageSpec, stress_now) -> list[Drive]:
-    drives = []
     xx, _, zz = stage.controls
     if xx.kind == "p":  # radial components adjust so that p is held and sigma_xx = sigma_yy
         p_now = sum(stress_now) / 3.0
@@ -170,9 +169,7 @@ def _drives(stage: StageSpec, stress_now) -> list[Drive]:
         ]
     if xx.kind == "volume":  # isochoric: radial rates -axial/2
         return [Drive(STRAIN_RATE, rate=-zz.value / 2.0)] * 2 + [_drives_one(zz, stress_now[2])]
-    for comp, ctl in enumerate(stage.controls):
-        drives.append(_drives_one(ctl, stress_now[comp]))
-    return drives
+    return [_drives_one(ctl, stress_now[comp]) for comp, ctl in enumerate(stage.controls)]
 
 
 def _drives_one(ctl, stress_now_comp) -> Drive:
