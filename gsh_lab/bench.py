@@ -4,7 +4,8 @@
 writes, for every registered method:
 
 * **work-precision** -- on scenes with a closed form (approach at constant
-  density [3b-6]; creep at held stress [3b-10]) and on the shipped drained
+  density [3b-6]; creep at held stress [3b-10] and its gamma0 variant; the
+  vibration-suppressed critical state [3b-8]) and on the shipped drained
   triaxial against a tight-tolerance reference (DOP853 at rtol 1e-12):
   wall time, nfev, njev and the error in tolerance units
   (``|y - y_ref| / (atol + rtol |y_ref|)``, max over the path) and as a
@@ -15,8 +16,14 @@ writes, for every registered method:
   1e7 /s: steps, nfev, njev, wall time and whether each method finished
   within the step cap.
 
-Results go to ``work_precision.csv``/``.json``/``.png`` and
-``stability_map.csv``/``.json``/``.png``. Machines are shared and noisy: read
+* **Jacobian quality** -- what forward-difference and perturbed Jacobians cost
+  Radau, BDF and LSODA on two stiff relaxational scenes;
+* **model levels** -- every level on every shipped scene: cost and difference
+  to the level the rule chooses.
+
+Results go to ``work_precision.csv``/``.json``/``.png``,
+``stability_map.csv``/``.json``/``.png``, ``jacobian_study.csv``/``.json``
+and ``model_levels.csv``/``.json``/``.png``. Machines are shared and noisy: read
 the ratios of one run, not absolute times.
 """
 
@@ -55,6 +62,10 @@ class Point:
     error_tol_units: float  # max |y - y_ref| / (atol + rtol |y_ref|)
     error_rel: float  # max |y - y_ref| / max |y_ref|
     message: str = ""
+    # drained triaxial only: relative error per variable (max over both samples)
+    error_rel_q: float = math.nan
+    error_rel_eps_v: float = math.nan
+    error_rel_void_ratio: float = math.nan
 
 
 def _approach_text(rtol, method):
@@ -126,9 +137,10 @@ def _measure(scene_name, text_fn, error_fn, method, rtol, repeats):
         scene, result = _run(text_fn(rtol, method))
         times.append(time.perf_counter() - t0)
     ok, nfev, njev, steps, msg = _stats(result)
-    err_tol, err_rel = error_fn(scene, result) if ok else (math.nan, math.nan)
+    errs = error_fn(scene, result) if ok else (math.nan, math.nan)
+    per_var = errs[2] if len(errs) > 2 else {}
     return Point(scene_name, method, rtol, ok, statistics.median(times), nfev, njev, steps,
-                 err_tol, err_rel, msg)
+                 errs[0], errs[1], msg, **{f"error_rel_{k}": v for k, v in per_var.items()})
 
 
 def _scaled(y, ref, rtol, atol):
@@ -172,19 +184,71 @@ def _triaxial_error(scene, result):
         for s in ref.samples:
             _TRIAXIAL_REF[s.plan.spec.name] = s.stages[0].data
     err_tol, err_rel = 0.0, 0.0
+    per_var = {"q": 0.0, "eps_v": 0.0, "void_ratio": 0.0}
     for s in result.samples:
         d, r = s.stages[0].data, _TRIAXIAL_REF[s.plan.spec.name]
-        for key in ("q", "eps_v", "void_ratio"):
+        for key in per_var:
             ref = np.interp(d["eps_a"], r["eps_a"], r[key])
-            err_rel = max(err_rel, _rel(d[key], ref))
+            per_var[key] = max(per_var[key], _rel(d[key], ref))
+            err_rel = max(err_rel, per_var[key])
             if key == "void_ratio":
                 err_tol = max(err_tol, _scaled(d[key], ref, scene.rtol, scene.atol))
-    return err_tol, err_rel
+    return err_tol, err_rel, per_var
+
+
+CREEP_G01 = 1e-6  # gamma0/gamma1 of the creep variant: the late decay is exponential
+
+
+def _creep_gamma0_error(scene, result):
+    """[3b-10] with gamma0: T_g = r0 / ((r_T + r0/T0) exp(r0 t) - r_T), r0 = R_T gamma0/gamma1."""
+    d = result.samples[0].stages[0].data
+    _, r_T, T0 = _creep_text(1e-6, "auto")
+    R_T = r_T / (1 - 0.7**2)
+    r0 = R_T * CREEP_G01
+    T_ref = r0 / ((r_T + r0 / T0) * np.exp(r0 * d["time"]) - r_T)
+    return _scaled(d["T_g"], T_ref, scene.rtol, scene.atol), _rel(d["T_g"], T_ref)
+
+
+def _vibration_text(rtol, method):
+    """Isochoric shear with T_a = T_c (T_alpha = gamma0 = 0): the critical state of [3b-8]."""
+    from gsh_lab.material.parameters import load_parameter_set
+
+    T_c = load_parameter_set("I")["f0"] * math.sqrt(1.5) * 1e-4
+    return f"""
+name: bench_vibration
+material:
+  parameter_set: I
+  overrides: {{T_alpha: 0, gamma0_over_gamma1: 0}}
+solver: {{rtol: {rtol}, method: {method}, max_steps: {STEP_CAP}}}
+samples:
+  s: {{density: {{density_ratio: 0.92}}, stress: {{isotropic: 500 kPa}}, T_g0: {T_c}}}
+stages:
+  - T_a: {T_c}
+    control: {{zz: {{strain_rate: 1e-4 /s}}, xx: {{strain_rate: -5e-5 /s}},
+              yy: {{strain_rate: -5e-5 /s}}}}
+    until: [{{variable: eps_a, rises_to: 200 %}}]
+    output: {{points: 3}}
+"""
+
+
+def _vibration_error(scene, result):
+    """End state against u_c'^2/u_c^2 = Delta_c'/Delta_c = sigma_c'/sigma_c = 1/2 [3b-8]."""
+    from gsh_lab.material.parameters import load_parameter_set
+
+    d = result.samples[0].stages[0].data
+    cs = critical_state(load_parameter_set("I"), 0.92)
+    got = np.array([d["u_s"][-1] ** 2 / cs.u_c**2, d["Delta"][-1] / cs.Delta_c,
+                    d["sigma_s"][-1] / cs.sigma_c])
+    ref = np.full(3, 0.5)
+    return _scaled(got, ref, scene.rtol, scene.atol), _rel(got, ref)
 
 
 WORK_SCENES = {
     "approach_3b6": (_approach_text, _approach_error),
     "creep_3b10": (lambda rtol, m: _creep_text(rtol, m)[0], _creep_error),
+    "creep_gamma0_3b10": (lambda rtol, m: _creep_text(rtol, m, g01=CREEP_G01)[0],
+                          _creep_gamma0_error),
+    "vibration_3b8": (_vibration_text, _vibration_error),
     "drained_triaxial": (_triaxial_text, _triaxial_error),
 }
 
@@ -240,6 +304,8 @@ def stability_map(stiffness=None, methods=None, progress=print):
     stiffness = stiffness or [1e2, 1e3, 1e4, 1e5, 1e6, 1e7]
     T_ref = 1.2e-4  # T_g of both scenes at their start
     rows = []
+    for method in methods or METHODS:  # warm-up: imports and first-call costs of each method
+        _run(_creep_text(1e-6, method, R_T0=1e2 / T_ref, T0=T_ref, duration=1.0)[0])
     for scene_name in ("creep", "rate_controlled_triaxial"):
         for rate in stiffness:
             R_T0 = rate / T_ref  # R_T T_g = R_T0 T_g times density factors of order 1
@@ -250,15 +316,17 @@ def stability_map(stiffness=None, methods=None, progress=print):
                 else:
                     text = _stiff_triaxial_text(R_T0, method)
                 t0 = time.perf_counter()
+                solve = math.nan
                 try:
                     _, result = _run(text)
                     ok, nfev, njev, steps, msg = _stats(result)
+                    solve = _total(result, "wall_time")
                 except Exception as exc:  # a method blowing up is a data point here
                     ok, nfev, njev, steps, msg = False, 0, 0, 0, f"{type(exc).__name__}: {exc}"
                 wall = time.perf_counter() - t0
                 rows.append({"scene": scene_name, "stiffness": rate, "method": method,
-                             "finished": ok, "wall": wall, "nfev": nfev, "njev": njev,
-                             "steps": steps, "message": msg[:200]})
+                             "finished": ok, "wall": wall, "solve": solve, "nfev": nfev,
+                             "njev": njev, "steps": steps, "message": msg[:200]})
                 if progress:
                     progress(f"  {scene_name:24s} R_T T_g {rate:7.0e} /s {method:7s} "
                              f"{'ok  ' if ok else 'FAIL'} {wall:7.2f} s steps {steps:6d} "
@@ -267,6 +335,211 @@ def stability_map(stiffness=None, methods=None, progress=print):
 
 
 # -- output -------------------------------------------------------------------------
+
+
+# -- Jacobian quality ---------------------------------------------------------------
+
+JACOBIAN_MODES = {
+    "exact": None,  # the complex-step Jacobian of the closed right-hand side
+    "fd h=1e-8": 1e-8,  # forward differences at the usual step: error ~ sqrt(eps)
+    "fd h=1e-3": 1e-3,  # too large a step: truncation error
+    "fd h=1e-14": 1e-14,  # too small a step: rounding noise of order eps/h ~ 1 %
+    "fd h=1e-16": 1e-16,  # far too small: the differences are mostly rounding noise
+    "exact x (1 + 30 % noise)": -0.3,  # each entry perturbed by a seeded 30 % random factor
+}
+
+
+def _fd_jacobian(system, t, y, h):
+    f0 = system.rhs(t, y)
+    J = np.empty((len(y), len(y)))
+    for j in range(len(y)):
+        step = h * max(abs(y[j]), 1e-6)
+        yj = np.array(y, dtype=float)
+        yj[j] += step
+        J[:, j] = (system.rhs(t, yj) - f0) / step
+    system.rhs(t, y)  # restore the rate cache to the unperturbed state
+    return J
+
+
+def jacobian_study(methods=("Radau", "BDF", "LSODA"), modes=None, scenes=None,
+                   progress=print):
+    """What an inexact Jacobian costs the implicit methods, on two stiff relaxational scenes
+    (creep at held stress, ``R_T T_g`` ~ 1e6 /s, with gamma0; the isochoric triaxial at
+    1e5 /s): the exact Jacobian against forward differences at several steps and a
+    randomly perturbed one. Records steps, nfev, njev, nlu, wall time, the right-hand
+    sides the differences cost on top, and the deviation of the outputs (T_g for creep,
+    q for the triaxial) from the exact-Jacobian run, in units of rtol times the output's
+    largest value."""
+    from gsh_lab.models.element import ElementSystem
+
+    T_ref = 1.2e-4
+    all_scenes = {
+        "creep 1e6 /s": (lambda m: _creep_text(1e-6, m, R_T0=1e6 / T_ref, T0=T_ref, g01=1e-6,
+                                               duration=100.0)[0], "T_g"),
+        "isochoric triaxial 1e5 /s": (lambda m: _stiff_triaxial_text(1e5 / T_ref, m), "q"),
+    }
+    exact_jacobian = ElementSystem.jacobian
+    rows = []
+    _run(all_scenes["creep 1e6 /s"][0]("Radau"))  # warm-up (imports, caches)
+    for scene_name in scenes or all_scenes:
+        text_fn, var = all_scenes[scene_name]
+        for method in methods:
+            ref = None
+            for mode, h in (modes or JACOBIAN_MODES).items():
+                calls = [0]
+                rng = np.random.default_rng(1)
+
+                def jac(self, t, y, h=h, calls=calls, rng=rng):
+                    calls[0] += 1
+                    if h is None:
+                        return exact_jacobian(self, t, y)
+                    if h < 0:
+                        J = exact_jacobian(self, t, y)
+                        return J * (1.0 + -h * rng.standard_normal(J.shape))
+                    return _fd_jacobian(self, t, y, h)
+
+                ElementSystem.jacobian = jac
+                try:
+                    t0 = time.perf_counter()
+                    scene, result = _run(text_fn(method))
+                    wall = time.perf_counter() - t0
+                finally:
+                    ElementSystem.jacobian = exact_jacobian
+                ok, nfev, njev, steps, msg = _stats(result)
+                st = result.samples[0].stages[0]
+                y = st.data[var]
+                if h is None:
+                    ref = y if ok else None
+                # in units of rtol times the largest value (T_g decays by many decades)
+                dev = (float(np.max(np.abs(y - ref)) / (scene.rtol * np.max(np.abs(ref))))
+                       if ok and ref is not None and len(y) == len(ref) else math.nan)
+                n_state = len(result.scene.level.state_names)
+                rows.append({"scene": scene_name, "method": method, "jacobian": mode,
+                             "finished": ok, "wall": wall, "steps": steps, "nfev": nfev,
+                             "njev": njev, "nlu": int(st.stats.get("nlu", 0)),
+                             "fd_rhs_calls": calls[0] * (n_state + 2) if h and h > 0 else 0,
+                             "deviation_tol_units": dev, "message": msg})
+                if progress:
+                    r = rows[-1]
+                    progress(f"  {scene_name:26s} {method:6s} {mode:25s} "
+                             f"{'ok  ' if ok else 'FAIL'} {1e3 * wall:8.1f} ms steps {steps:6d} "
+                             f"nfev {nfev:7d} njev {njev:5d} nlu {r['nlu']:5d} "
+                             f"dev {dev:8.2g} tol-units")
+    return rows
+
+
+# -- model levels per shipped scene ------------------------------------------------
+
+LEVEL_CHART_VARIABLES = ("q", "eps_v", "void_ratio", "T_g")
+
+
+def level_chart(protocols=None, rtol=None, progress=print) -> list[dict]:
+    """For each shipped scene: every model level that can describe it, its cost (wall time
+    and nfev of the stage integrations, as a ratio to the level the rule chooses) and the
+    largest relative difference of q, eps_v, void ratio and T_g to the chosen level's
+    result. A level that cannot describe the scene is recorded with the reason."""
+    from gsh_lab.compare import compare_levels
+    from gsh_lab.errors import InputError
+    from gsh_lab.models import LEVELS
+    from gsh_lab.resources import shipped_files
+
+    rows = []
+    for name in protocols or shipped_files("protocols"):
+        protocol = load_protocol(name)
+        chosen = build_scene(protocol, rtol=rtol)
+        chosen_result = run_scene(chosen)
+        base = {"scene": name, "chosen": chosen.level.name}
+        rows.append({**base, "level": chosen.level.name, "status": _status(chosen_result),
+                     "wall_ratio": 1.0, "nfev_ratio": 1.0,
+                     "wall": _total(chosen_result, "wall_time"),
+                     "nfev": _total(chosen_result, "nfev"),
+                     **{f"diff_{v}": 0.0 for v in LEVEL_CHART_VARIABLES}, "note": ""})
+        for level in LEVELS:
+            if level == chosen.level.name:
+                continue
+            try:
+                if list(LEVELS).index(level) > list(LEVELS).index(chosen.level.name):
+                    cmp = compare_levels(chosen, chosen_result, rich=level, rtol=rtol)
+                    other, wall_r, nfev_r = cmp.rich_result, cmp.wall_ratio, cmp.nfev_ratio
+                else:  # a leaner level, forced: compare it against the chosen one
+                    lean = build_scene(protocol, level=level, rtol=rtol)
+                    cmp = compare_levels(lean, rich=chosen.level.name, rtol=rtol)
+                    other, wall_r, nfev_r = (cmp.lean_result, 1.0 / cmp.wall_ratio,
+                                             1.0 / cmp.nfev_ratio)
+            except InputError as exc:
+                rows.append({**base, "level": level, "status": "cannot describe",
+                             "wall_ratio": math.nan, "nfev_ratio": math.nan, "wall": math.nan,
+                             "nfev": math.nan,
+                             **{f"diff_{v}": math.nan for v in LEVEL_CHART_VARIABLES},
+                             "note": exc.message})
+                continue
+            diffs = {}
+            for v in LEVEL_CHART_VARIABLES:
+                vals = [r for (_, _, var), (_, r) in cmp.differences.items()
+                        if var == v and r == r]
+                diffs[f"diff_{v}"] = max(vals) if vals else math.nan
+            rows.append({**base, "level": level, "status": _status(other),
+                         "wall_ratio": wall_r, "nfev_ratio": nfev_r,
+                         "wall": _total(other, "wall_time"), "nfev": _total(other, "nfev"),
+                         **diffs, "note": cmp.note})
+        if progress:
+            for r in rows:
+                if r["scene"] == name:
+                    progress(f"  {name:28s} {r['level']:13s} {r['status']:16s} "
+                             f"x{r['wall_ratio']:8.2f} wall x{r['nfev_ratio']:7.2f} nfev  "
+                             f"dq {r['diff_q']:9.2e} deps_v {r['diff_eps_v']:9.2e}")
+    return rows
+
+
+def _status(result) -> str:
+    return "completed" if result.ok else "stopped/failed"
+
+
+def _total(result, key: str) -> float:
+    return float(sum(st.stats.get(key, 0.0) for s in result.samples for st in s.stages))
+
+
+def plot_level_chart(rows: list[dict], png: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenes = list(dict.fromkeys(r["scene"] for r in rows))
+    levels = list(dict.fromkeys(r["level"] for r in rows))
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(11, 7.5), sharex=True)
+    width = 0.8 / max(len(levels), 1)
+    for k, level in enumerate(levels):
+        xs, cost, diff, chosen = [], [], [], []
+        for i, sc in enumerate(scenes):
+            r = next((r for r in rows if r["scene"] == sc and r["level"] == level), None)
+            if r is None or not r["wall_ratio"] == r["wall_ratio"]:
+                continue
+            xs.append(i + (k - (len(levels) - 1) / 2) * width)
+            cost.append(r["wall_ratio"])
+            d = [r[f"diff_{v}"] for v in ("q", "eps_v", "void_ratio")
+                 if r[f"diff_{v}"] == r[f"diff_{v}"]]
+            diff.append(max(d) if d else np.nan)
+            chosen.append(r["chosen"] == level)
+        bars = ax1.bar(xs, cost, width, label=level)
+        ax2.bar(xs, np.maximum(diff, 1e-16), width, color=bars.patches[0].get_facecolor()
+                if bars.patches else None)
+        for x, c in zip(xs, chosen):
+            if c:
+                ax1.annotate("chosen", (x, 1.0), ha="center", va="bottom", fontsize=6,
+                             rotation=90)
+    ax1.set_yscale("log")
+    ax1.set_ylabel("wall time / chosen level's")
+    ax1.axhline(1.0, color="k", lw=0.5)
+    ax1.legend(fontsize=8)
+    ax1.set_title("Model levels per shipped scene: cost and what the level changes")
+    ax2.set_yscale("log")
+    ax2.set_ylabel("max relative difference\nof q, eps_v, e to chosen")
+    ax2.set_xticks(range(len(scenes)))
+    ax2.set_xticklabels(scenes, rotation=35, ha="right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
 
 
 def _write_csv_json(rows: list[dict], stem: Path) -> None:
@@ -347,4 +620,15 @@ def run_bench(out_dir: Path, quick: bool = False, progress=print) -> dict:
     stiff = stability_map([1e2, 1e4, 1e6] if quick else None, progress=progress)
     _write_csv_json(stiff, out_dir / "stability_map")
     plot_stability_map(stiff, out_dir / "stability_map.png")
-    return {"work_precision": rows, "stability_map": stiff}
+    if progress:
+        progress("Jacobian quality (stiff relaxational scenes):")
+    jac = jacobian_study(progress=progress, **(
+        {"methods": ("Radau",), "scenes": ["creep 1e6 /s"]} if quick else {}))
+    _write_csv_json(jac, out_dir / "jacobian_study")
+    if progress:
+        progress("model levels per shipped scene:")
+    levels = level_chart(["drained_triaxial", "creep"] if quick else None, progress=progress)
+    _write_csv_json(levels, out_dir / "model_levels")
+    plot_level_chart(levels, out_dir / "model_levels.png")
+    return {"work_precision": rows, "stability_map": stiff, "jacobian_study": jac,
+            "model_levels": levels}

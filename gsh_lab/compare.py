@@ -79,13 +79,14 @@ def _total(result: RunResult, key: str) -> float:
     return sum(st.stats.get(key, 0.0) for s in result.samples for st in s.stages)
 
 
-def compare_levels(scene: Scene, lean_result: RunResult | None = None, **scene_kwargs
-                   ) -> LevelComparison:
-    """Run ``scene`` (unless ``lean_result`` is given) and its protocol on the next richer
-    level; ``scene_kwargs`` are the command-line overrides used to build ``scene``."""
+def compare_levels(scene: Scene, lean_result: RunResult | None = None, rich: str | None = None,
+                   **scene_kwargs) -> LevelComparison:
+    """Run ``scene`` (unless ``lean_result`` is given) and its protocol on the level ``rich``
+    (default: the next richer one); ``scene_kwargs`` are the command-line overrides used to
+    build ``scene``."""
     lean = scene.level.name
     lean_result = lean_result or run_scene(scene)
-    rich = next_richer(lean)
+    rich = rich or next_richer(lean)
     if rich is None:
         return LevelComparison(lean, None, f"'{lean}' is the richest level of this version; "
                                "there is nothing richer to compare with", lean_result)

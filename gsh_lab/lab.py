@@ -16,14 +16,16 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from gsh_lab.models.element import STRAIN_RATE, STRESS, Drive, ElementSystem, to_user
+from gsh_lab.models.axisymmetric import reduce_system
+from gsh_lab.models.element import SPRING, STRAIN_RATE, STRESS, Drive, ElementSystem, to_user
 from gsh_lab.observables import VARIABLES
 from gsh_lab.protocol.schema import Condition, StageSpec
 from gsh_lab.scene.build import SamplePlan, Scene
+from gsh_lab.solver.methods import METHODS
 from gsh_lab.solver.stage import COMPLETED, FAILED, SKIPPED, STOPPED, Event, integrate_stage
 from gsh_lab.units import format_quantity
 
@@ -73,13 +75,15 @@ class RunResult:
 
 
 #: outputs that need the solved strain rates (the rest are functions of the state alone)
-RATE_DEPENDENT = frozenset({"T_g"})
+RATE_DEPENDENT = frozenset({"T_g", "viscous_shear_stress", "viscous_pressure"})
 
 
 def observe(system: ElementSystem, params, t: float, y, rates: bool = True) -> dict[str, float]:
     """All scalar outputs at one state (compression-positive, SI). With ``rates=False``
     the strain rates are not solved (the cached ones stand in): only outputs outside
     :data:`RATE_DEPENDENT` are then exact."""
+    if getattr(system, "computes_outputs", False):  # the tensor element: own outputs
+        return system.observe(params, t, y, rates)
     k = system.kernel
     y = list(map(float, y))
     c = k.prepare(y, system.Ta2)
@@ -88,6 +92,9 @@ def observe(system: ElementSystem, params, t: float, y, rates: bool = True) -> d
     else:
         v = system._v_cache
     s1, s2, s3 = (float(s) for s in k.stress(c))
+    visc = k.viscous_stress(c, v)
+    if visc is not None:  # dense flow: the total stress includes the viscous one at rates v
+        s1, s2, s3 = (a + float(b.real) for a, b in zip((s1, s2, s3), visc[0]))
     e1, e2, e3 = (float(e) for e in to_user(y[:3]))
     obs = {k_: float(val) for k_, val in k.observe(c, v).items()}
     x = obs["density_ratio"]
@@ -106,6 +113,7 @@ def observe(system: ElementSystem, params, t: float, y, rates: bool = True) -> d
         "stress_ratio": q / p,
         "q_over_sigma_r": q / sr,
         "void_ratio": params.void_ratio(x),
+        "eps_device": system.device_strain(t, y)[2],
     }
     out.update(obs)
     out["_v"] = [-float(a.real) for a in v]  # compression-positive strain rates
@@ -157,7 +165,9 @@ def _condition_event(cond: Condition, system, params) -> Event:
     )
 
 
-def _drives(stage: StageSpec, stress_now) -> list[Drive]:
+def _drives(stage: StageSpec, stress_now, strain_now=(0.0, 0.0, 0.0)) -> list[Drive]:
+    """Drives of a stage starting at ``stress_now`` and ``strain_now`` (compression-positive;
+    the strain is needed by a spring only)."""
     xx, _, zz = stage.controls
     if xx.kind == "p":  # radial components adjust so that p is held and sigma_xx = sigma_yy
         p_now = sum(stress_now) / 3.0
@@ -165,14 +175,18 @@ def _drives(stage: StageSpec, stress_now) -> list[Drive]:
             Drive(STRESS, 0.0, 0.0, weights=(1.0, -1.0, 0.0)),
             Drive(STRESS, 0.0, p_now if xx.value is None else xx.value,
                   weights=(1 / 3, 1 / 3, 1 / 3)),
-            _drives_one(zz, stress_now[2]),
+            _drives_one(zz, stress_now[2], strain_now[2]),
         ]
     if xx.kind == "volume":  # isochoric: radial rates -axial/2
         return [Drive(STRAIN_RATE, rate=-zz.value / 2.0)] * 2 + [_drives_one(zz, stress_now[2])]
-    return [_drives_one(ctl, stress_now[comp]) for comp, ctl in enumerate(stage.controls)]
+    return [_drives_one(ctl, stress_now[comp], strain_now[comp])
+            for comp, ctl in enumerate(stage.controls)]
 
 
-def _drives_one(ctl, stress_now_comp) -> Drive:
+def _drives_one(ctl, stress_now_comp, strain_now_comp=0.0) -> Drive:
+    if ctl.kind == "spring":
+        return Drive(SPRING, rate=ctl.value, target=stress_now_comp, stiffness=ctl.stiffness,
+                     strain0=strain_now_comp)
     if ctl.kind == "strain_rate":
         return Drive(STRAIN_RATE, rate=ctl.value)
     if ctl.kind == "stress":
@@ -181,6 +195,10 @@ def _drives_one(ctl, stress_now_comp) -> Drive:
 
 
 def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
+    from gsh_lab.models.tensor import run_sample_tensor, uses_tensor_element
+
+    if uses_tensor_element(scene.stages):  # simple shear: the principal axes rotate
+        return run_sample_tensor(scene, plan)
     level, params = scene.level, scene.params
     kernel = level.kernel(plan.x0)
     breakdown = level.breakdown_events(kernel)
@@ -196,7 +214,7 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
                                        None))
             continue
         stress_now = [float(s) for s in kernel.stress(kernel.prepare(y))]
-        drives = _drives(stage, stress_now)
+        drives = _drives(stage, stress_now, [-float(a) for a in y[:3]])
         system = ElementSystem(kernel, drives, t, settings.constraint_stabilization, stage.T_a)
         if system.residual(t, y) > max(1e-6, 10.0 * scene.rtol):
             results.append(StageResult(
@@ -233,16 +251,8 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
                     "prescribed stress; in a fast transient no finite rate can follow it)",
                 ))
         events.extend(_condition_event(c, system, params) for c in stage.until)
-        if stage.duration is not None:
-            t_bound, end_msg = t + stage.duration, "reached the stage duration"
-        else:
-            t_bound, end_msg = t + MAX_STAGE_DURATION, "reached the time bound"
         try:
-            integ = integrate_stage(
-                system, y, t, t_bound, scene.method, scene.rtol, scene.atol, events,
-                max_steps=settings.max_steps, stop_message=end_msg,
-                residual_limit=max(1e-3, 10.0 * scene.rtol),
-            )
+            integ = _integrate(scene, stage, system, y, t, events)
         except (ArithmeticError, ValueError) as exc:  # a safety net: report, never crash
             results.append(StageResult(
                 stage, index, FAILED, f"numerical error at the stage start: {exc}", None))
@@ -262,7 +272,7 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
             message = (f"until condition not met within {MAX_STAGE_DURATION:g} s "
                        f"(the stage's time bound)")
         t_out, y_out = integ.sample(stage.output.points, stage.output.every, stage.output.log_from)
-        data = _collect(system, params, t_out, y_out)
+        data = _collect(system, params, t_out, y_out, getattr(integ, "fast_system", None))
         stats = {
             "nfev": integ.nfev, "njev": integ.njev, "nlu": integ.nlu, "n_steps": integ.n_steps,
             "wall_time": integ.wall_time, "constraint_residual": integ.max_residual,
@@ -277,7 +287,105 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
     return SampleResult(plan, results)
 
 
-def _collect(system, params, t_out, y_out) -> dict[str, np.ndarray]:
+def _planned_end(stage: StageSpec, system, y, t: float, events: list[Event]):
+    """``(t_end, until_event_name, message)`` if the stage's end is known in advance: its
+    duration, or an ``until`` crossing of time or of a strain-rate driven component (whose
+    strain is linear in time), whichever comes first; None otherwise."""
+    ends = []
+    if stage.duration is not None:
+        ends.append((t + stage.duration, None, "reached the stage duration"))
+    strain_now = to_user(list(map(float, y[:3])))
+    driven = {("eps_xx", "eps_yy", "eps_zz")[i]: (d.rate, strain_now[i])  # compression-positive
+              for i, d in enumerate(system.drives) if d.kind == STRAIN_RATE}
+    if "eps_zz" in driven:
+        driven["eps_a"] = driven["eps_zz"]
+    by_name = {ev.name: ev for ev in events}
+    for cond in stage.until:
+        if cond.kind == "stationary":
+            continue
+        if cond.variable == "time":
+            rate, now = 1.0, t
+        elif cond.variable in driven:
+            rate, now = driven[cond.variable]
+        else:
+            continue
+        gap = cond.value - now
+        if rate == 0.0 or gap == 0.0 or (gap > 0) != (rate > 0):
+            continue  # never crossed, or already met (the stepping loop reports it)
+        if (cond.kind == "rises_to" and rate < 0) or (cond.kind == "falls_to" and rate > 0):
+            continue
+        ev = by_name.get(f"until_{cond.variable}")
+        if ev is not None:
+            ends.append((t + gap / rate, ev.name, ev.message))
+    return min(ends, key=lambda e: e[0]) if ends else None
+
+
+def _integrate(scene: Scene, stage: StageSpec, system, y, t: float, events: list[Event]):
+    """Integrate one stage: on the axisymmetric fast path where it applies
+    (:mod:`gsh_lab.models.axisymmetric`), else on the general element system."""
+    settings = scene.protocol.solver
+    if stage.duration is not None:
+        t_bound, end_msg = t + stage.duration, "reached the stage duration"
+    else:
+        t_bound, end_msg = t + MAX_STAGE_DURATION, "reached the time bound"
+    planned = _planned_end(stage, system, y, t, events)
+    output = (stage.output.points, stage.output.every, stage.output.log_from)
+    kwargs = dict(max_steps=settings.max_steps, stop_message=end_msg,
+                  residual_limit=max(1e-3, 10.0 * scene.rtol), planned=planned, output=output)
+    fast = reduce_system(system, y) if settings.fast_path else None
+    if fast is None:
+        method = scene.method
+        if scene.auto_method and METHODS[method].grid:
+            method = METHODS[method].fallback
+        integ = integrate_stage(system, y, t, t_bound, method, scene.rtol, scene.atol,
+                                events, **kwargs)
+        integ.stats["jacobian"] = "complex-step of the closed right-hand side"
+        return integ
+
+    def wrap(ev: Event) -> Event:
+        if ev.name == "stress_target_singular":
+            d0 = fast.control_determinant(t, fast.reduce(y))
+            return replace(
+                ev, function=lambda t_, y_: fast.control_determinant(t_, y_) / d0
+                - SINGULAR_STIFFNESS_RATIO,
+                batch=lambda t_, Y: fast.batch_control_determinant(t_, Y) / d0
+                - SINGULAR_STIFFNESS_RATIO)
+        fn = ev.function
+        out = replace(ev, function=lambda t_, y_: fn(t_, fast.expand(y_)), batch=None)
+        if ev.kind == "breakdown" and ev.name in breakdown_names:
+            out = replace(out, batch=lambda t_, Y, n=ev.name: batch_values(Y)[n])
+        return out
+
+    cache = {}
+
+    def batch_values(Y):
+        if cache.get("Y") is not Y:
+            cache["Y"], cache["g"] = Y, fast.batch_breakdown(Y)
+        return cache["g"]
+
+    breakdown_names = set(fast.batch_breakdown(fast.reduce(y)[:, None]))
+    integ = integrate_stage(fast, fast.reduce(y), t, t_bound, scene.method, scene.rtol, scene.atol,
+                            [wrap(ev) for ev in events], **kwargs)
+    sol = integ.solution
+    integ.y_end = fast.expand(integ.y_end)
+    if sol is not None:
+        integ.solution = lambda t_, sol=sol: fast.expand(sol(t_))
+    integ.stats["jacobian"] = fast.jacobian_kind
+    integ.fast_system = fast  # outputs are collected vectorised (see _collect)
+    return integ
+
+
+_TENSORS = ("strain", "stress", "elastic_strain", "strain_rate")
+
+
+def _collect(system, params, t_out, y_out, fast=None) -> dict[str, np.ndarray]:
+    """Outputs at the states ``y_out`` (n_state, n): vectorised on the axisymmetric fast
+    path (if it yields exactly the general path's variables), point by point otherwise."""
+    if fast is not None:
+        first = observe(system, params, float(t_out[0]), y_out[:, 0])
+        data = fast.collect_batch(params, t_out, y_out)
+        if {n for n in first if not n.startswith("_")} | set(_TENSORS) == set(data):
+            return data
     rows = [observe(system, params, float(t), y_out[:, i]) for i, t in enumerate(t_out)]
     names = [n for n in rows[0] if not n.startswith("_")]
     data = {n: np.array([r[n] for r in rows]) for n in names}

@@ -82,3 +82,33 @@ illustrative:
     reason: >-
       Compression heats T_g "though not as effectively" as shear (after Eq.
       2c-4); one tenth is a guess.
+  # -- only the dense-flow level reads the four below (kinetic pressure, viscous stress)
+  b0_rho_cp:
+    value: 7.65e-4 Pa
+    origin: illustrative
+    reason: >-
+      Chosen so that e_p = g_p f^2 = rho_g d^2/(2 I0^2) at the middle of the
+      density window (rho/rho_cp = 0.9134), for Karlsruhe fine sand (d50 = 0.14 mm, rho_g = 2650 kg/m^3), the material set I was compared to: then P_T/P = 1/2 at the
+      inertial number I = I0 = 0.3 of the mu(I) law the paper quotes (Eq. poul),
+      i.e. P_T becomes comparable to P_c at I ~ 0.1-1 and the GSH friction
+      mu1 + (mu2 - mu1) P_T/P is halfway where mu(I) is. Independent of R_T0:
+      the thermodynamic link R_T0 = gamma10/(b0 rho_cp) would make T_g relax
+      more slowly than the elastic strain (see gsh_lab/models/dense_flow.py).
+  b1_rho_cp:
+    value: 0 Pa
+    origin: illustrative
+    reason: >-
+      The rarefied (kinetic-gas) term of b(rho), Eq. 2b-5; it matters only far
+      below rho_lp, outside this level's density window, so it is set to zero
+      (override to explore).
+  a_b1:
+    value: -1
+    origin: illustrative
+    reason: The paper's -a1 = 1 in three dimensions (after Eq. 2b-5).
+  eta10_over_b0_rho_cp:
+    value: 0.346 s
+    origin: illustrative
+    reason: >-
+      Makes e_s/e_p = eta1/(g_p f) = mu2 = sqrt(2) tan 33 deg = 0.918 (the
+      Bagnold friction of the mu(I) law, Eq. poul) at rho/rho_cp = 0.9134, the
+      density where b0_rho_cp is fixed.

@@ -37,8 +37,55 @@ def test_bench_cli_quick(tmp_path, monkeypatch):
     monkeypatch.setattr(bench, "stability_map", lambda *a, **kw: [
         {"scene": "s", "stiffness": 1e2, "method": "LSODA", "finished": True, "wall": 0.1,
          "nfev": 10, "njev": 1, "steps": 5, "message": ""}])
+    monkeypatch.setattr(bench, "jacobian_study", lambda **kw: [
+        {"scene": "s", "method": "Radau", "jacobian": "exact", "finished": True}])
+    monkeypatch.setattr(bench, "level_chart", lambda *a, **kw: [
+        {"scene": "s", "chosen": "hypoplastic", "level": "hypoplastic", "status": "completed",
+         "wall_ratio": 1.0, "nfev_ratio": 1.0, "wall": 0.1, "nfev": 10, "diff_q": 0.0,
+         "diff_eps_v": 0.0, "diff_void_ratio": 0.0, "diff_T_g": 0.0, "note": ""}])
     res = CliRunner().invoke(cli, ["bench", "-o", str(tmp_path), "--quick"])
     assert res.exit_code == 0, res.output
-    for stem in ("work_precision", "stability_map"):
+    assert (tmp_path / "jacobian_study.csv").stat().st_size > 0
+    for stem in ("work_precision", "stability_map", "model_levels"):
         for ext in ("csv", "json", "png"):
             assert (tmp_path / f"{stem}.{ext}").stat().st_size > 0
+
+
+def test_jacobian_study_measures_what_an_inexact_jacobian_costs():
+    """Forward differences at a sensible step change the result by far less than the
+    tolerance; a badly perturbed Jacobian still converges (the Newton iteration is
+    self-correcting) but costs Jacobian evaluations, counted as such."""
+    from gsh_lab.bench import jacobian_study
+
+    rows = jacobian_study(methods=("Radau",), scenes=["creep 1e6 /s"], progress=None,
+                          modes={"exact": None, "fd h=1e-8": 1e-8, "fd h=1e-16": 1e-16,
+                                 "noise": -0.3})
+    by = {r["jacobian"]: r for r in rows}
+    assert all(r["finished"] for r in rows)
+    assert by["exact"]["deviation_tol_units"] == 0.0
+    assert by["fd h=1e-8"]["deviation_tol_units"] < 1.0
+    assert by["fd h=1e-8"]["fd_rhs_calls"] > 0 and by["exact"]["fd_rhs_calls"] == 0
+    # rounding-noise differences make Radau re-evaluate its Jacobian more often
+    assert by["fd h=1e-16"]["njev"] > by["exact"]["njev"]
+
+
+def test_level_chart_covers_every_level_of_a_scene(tmp_path):
+    """Each level either runs the scene (cost ratio and differences measured against the
+    chosen level) or says why it cannot describe it."""
+    from gsh_lab.bench import level_chart, plot_level_chart
+    from gsh_lab.models import LEVELS
+
+    rows = level_chart(["drained_triaxial", "creep"], rtol=1e-5, progress=None)
+    for scene in ("drained_triaxial", "creep"):
+        mine = {r["level"]: r for r in rows if r["scene"] == scene}
+        assert set(mine) == set(LEVELS)
+        chosen = mine[mine[next(iter(mine))]["chosen"]]
+        assert chosen["wall_ratio"] == 1.0 and chosen["diff_q"] == 0.0
+    tri = {r["level"]: r for r in rows if r["scene"] == "drained_triaxial"}
+    assert tri["hypoplastic"]["level"] == tri["hypoplastic"]["chosen"]
+    # the relaxational level changes q by a few per cent here (issue-3 closing note: 3 %)
+    assert 1e-3 < tri["relaxational"]["diff_q"] < 0.2
+    creep = {r["level"]: r for r in rows if r["scene"] == "creep"}
+    assert creep["hypoplastic"]["status"] == "cannot describe" and creep["hypoplastic"]["note"]
+    plot_level_chart(rows, tmp_path / "levels.png")
+    assert (tmp_path / "levels.png").stat().st_size > 1000

@@ -134,3 +134,74 @@ def test_events_are_located_precisely():
         assert integ.event == "t_half"
         assert integ.y_end[0] == pytest.approx(0.5, abs=1e-13)
         assert integ.t_end == pytest.approx(math.log(2.0), rel=1e-6)
+
+
+class _Decay:
+    def rhs(self, t, y):
+        return -y
+
+    def jacobian(self, t, y):
+        return np.array([[-1.0]])
+
+    def residual(self, t, y):
+        return 0.0
+
+
+def test_grid_method_runs_on_its_grid_and_falls_back_where_an_event_crosses():
+    """odeint integrates the whole output grid in one call when nothing fires; an event
+    crossing between grid points sends the stage to the stepping loop, which locates it."""
+    quiet = Event("low", lambda t, y: y[0] - 0.1, -1, "until", "y fell to 0.1")
+    integ = integrate_stage(_Decay(), [1.0], 0.0, 1.0, "odeint", 1e-8, 1e-12, [quiet],
+                            planned=(1.0, None, "reached the stage duration"),
+                            output=(11, None, None))
+    assert integ.stats["method_used"] == "odeint" and integ.event is None
+    assert integ.status == "completed" and integ.t_end == 1.0
+    t, y = integ.sample(11)
+    assert np.allclose(y[0], np.exp(-t), rtol=1e-7, atol=0)
+    ev = Event("t_half", lambda t, y: y[0] - 0.5, -1, "until", "y fell to 0.5")
+    integ = integrate_stage(_Decay(), [1.0], 0.0, 1.0, "odeint", 1e-8, 1e-12, [ev],
+                            planned=(1.0, None, "reached the stage duration"),
+                            output=(11, None, None))
+    assert integ.stats["method_used"].startswith("LSODA (fallback of odeint")
+    assert integ.event == "t_half"
+    assert integ.y_end[0] == pytest.approx(0.5, abs=1e-13)
+    # without a stage end known in advance the grid method cannot run: the fallback does
+    integ = integrate_stage(_Decay(), [1.0], 0.0, 10.0, "odeint", 1e-8, 1e-12, [ev])
+    assert "end is not known in advance" in integ.stats["method_used"]
+    assert integ.t_end == pytest.approx(math.log(2.0), rel=1e-6)
+
+
+def test_grid_method_giving_up_keeps_what_was_integrated():
+    with np.errstate(over="ignore", invalid="ignore"):
+        integ = integrate_stage(_Blowup(), [1.0], 0.0, 2.0, "odeint", 1e-6, 1e-9, [],
+                                planned=(2.0, None, "reached the stage duration"),
+                                output=(21, None, None))
+    assert integ.status == FAILED
+    assert "fallback of odeint: odeint stopped" in integ.stats["method_used"]
+    assert integ.t_end < 1.0 + 1e-6 and np.isfinite(integ.y_end).all()
+
+
+def test_planned_end_of_a_driven_strain_is_exact():
+    """The drained triaxial's until eps_a = 25 % is predicted in advance (eps_a is linear in
+    time), and the grid method ends exactly there."""
+    from gsh_lab.lab import run_scene
+    from gsh_lab.protocol.parse import load_protocol
+    from gsh_lab.scene.build import build_scene
+
+    result = run_scene(build_scene(load_protocol("drained_triaxial"), method="odeint"))
+    for s in result.samples:
+        st = s.stages[0]
+        assert st.stats["method_used"] == "odeint" and st.event == "until_eps_a"
+        assert st.data["eps_a"][-1] == pytest.approx(0.25, rel=1e-14)
+
+
+def test_grid_method_gives_up_soon_after_a_breakdown():
+    """The fast path's grid right-hand side is NaN beyond the yield surface, so odeint does
+    not integrate on through meaningless states to the end of its grid: the abandoned
+    attempt costs about what the stepping loop needs to reach the breakdown."""
+    text = protocol_text(sample(e0=0.70, stress="300 kPa"), drained_stage(points=201),
+                         overrides="B0: 10.77 GPa\nlambda_over_lambda1: 1.166")
+    st = run_text(text).samples[0].stages[0]
+    assert st.status == "stopped" and st.event == "yield_surface"
+    assert st.stats["method_used"].startswith("LSODA (fallback of odeint")
+    assert 0 < st.stats["grid_nfev"] < 3 * st.stats["nfev"] + 50

@@ -40,7 +40,7 @@ def test_approach_at_constant_density_3b6(set_name, x0):
 
 
 @pytest.mark.parametrize("rtol", [1e-6, 1e-8])
-@pytest.mark.parametrize("method", ["LSODA", "Radau", "BDF", "RK45", "DOP853"])
+@pytest.mark.parametrize("method", ["odeint", "LSODA", "Radau", "BDF", "RK45", "DOP853"])
 def test_every_method_meets_the_requested_tolerance(method, rtol):
     """Every registered method delivers what was asked (its safety factor is calibrated)."""
     for set_name, x0 in [("I", 0.9), ("III", 0.92)]:
@@ -51,6 +51,8 @@ def _check_approach(set_name, x0, rtol, method):
     result = isochoric("30 %", rtol=rtol, set_name=set_name, x0=x0, method=method)
     st = result.samples[0].stages[0]
     assert st.status == "completed", st.message
+    # the method itself ran the stage (a grid method did not fall back to the stepping loop)
+    assert st.stats["method_used"] == {"auto": "LSODA"}.get(method, method)
     d = st.data
     atol = result.scene.atol
     eps_s = math.sqrt(1.5) * RATE * d["time"]  # eps_s = v_s t with v_s the Frobenius norm
@@ -123,3 +125,18 @@ def test_load_unload_slopes_3b2_3b3():
     assert abs(-(1 - c.alpha) - c.lambda_f * u_load_end) > (1 - c.alpha)
     assert u_load_end == pytest.approx(cs.u_c * (1 - math.exp(-c.lambda_f * math.sqrt(1.5) * 0.01)),
                                        rel=1e-6)
+
+
+@pytest.mark.parametrize("method", ["auto", "odeint", "Radau"])
+def test_tight_tolerance_floor_1e8_relative_at_rtol_1e10(method):
+    """Issue floor: at rtol = 1e-10 the closed form [3b-6] is matched to 1e-8 relative."""
+    result = isochoric("30 %", rtol=1e-10, set_name="I", x0=0.9, method=method)
+    st = result.samples[0].stages[0]
+    assert st.status == "completed", st.message
+    d = st.data
+    eps_s = math.sqrt(1.5) * RATE * d["time"]
+    u_ref, D_ref = approach_at_constant_density(load_parameter_set("I"), 0.9, d["Delta"][0],
+                                                eps_s)
+    rel_u = np.max(np.abs(d["u_s"] - u_ref)) / np.max(np.abs(u_ref))
+    rel_D = np.max(np.abs(d["Delta"] - D_ref)) / np.max(np.abs(D_ref))
+    assert rel_u < 1e-8 and rel_D < 1e-8, (rel_u, rel_D)

@@ -33,10 +33,14 @@ def test_the_two_levels_agree_where_both_apply():
             assert rel < 2e-4, (sample, var, rel)
 
 
-def test_relaxational_is_the_richest_level_for_now():
+def test_creep_compares_with_dense_flow_and_dense_flow_is_the_richest():
     scene = build_scene(load_protocol("creep"))
     cmp = compare_levels(scene)
-    assert cmp.rich is None and "richest level" in cmp.table()
+    assert cmp.lean == "relaxational" and cmp.rich == "dense_flow"
+    assert cmp.differences and cmp.wall_ratio > 0
+    rich = build_scene(load_protocol("creep"), level="dense_flow")
+    top = compare_levels(rich)
+    assert top.rich is None and "richest level" in top.table()
 
 
 def test_cli_stores_the_comparison(tmp_path):

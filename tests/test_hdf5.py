@@ -58,7 +58,7 @@ def test_provenance_attributes(result_file):
         assert f["model"].attrs["level"] == "hypoplastic"
         assert json.loads(f["model"].attrs["options"]) == {"alpha1_stress_term": False}
         s = f["solver"].attrs
-        assert s["method"] == "LSODA" and s["rtol"] == 1e-6 and s["atol"] == pytest.approx(1e-9)
+        assert s["method"] == "odeint" and s["rtol"] == 1e-6 and s["atol"] == pytest.approx(1e-9)
         assert s["integrator_rtol"] == pytest.approx(1e-7)
         st = f["runs/loose/stages/00_shear"].attrs
         for key in ("status", "message", "nfev", "njev", "wall_time", "constraint_residual",

@@ -93,14 +93,14 @@ def test_constraint_residual_floor_at_rtol_1e8(shipped_triaxial_result):
     assert worst < 1e-6
 
 
-@pytest.mark.parametrize("method", ["LSODA", "Radau", "BDF", "RK45", "DOP853"])
+@pytest.mark.parametrize("method", ["odeint", "LSODA", "Radau", "BDF", "RK45", "DOP853"])
 def test_every_method_finishes_the_shipped_scene_within_an_nfev_cap(method):
     """A stiff solver silently working like an explicit one (or worse) would blow the cap."""
     from gsh_lab.lab import run_scene
     from gsh_lab.protocol.parse import load_protocol
     from gsh_lab.scene.build import build_scene
 
-    caps = {"LSODA": 400, "Radau": 1500, "BDF": 800, "RK45": 700, "DOP853": 700}
+    caps = {"odeint": 400, "LSODA": 400, "Radau": 1500, "BDF": 800, "RK45": 700, "DOP853": 700}
     result = run_scene(build_scene(load_protocol("drained_triaxial"), method=method))
     for s in result.samples:
         st = s.stages[0]

@@ -166,7 +166,7 @@ def test_first_stage_p_value_must_match():
         build_scene(parse_protocol_text(text, "t.yaml"))
 
 
-@pytest.mark.parametrize("key, line", [("T_a", "  T_a: 10\n"), ("T_g0", None)])
+@pytest.mark.parametrize("key, line", [("T_a", "  T_a: 1e6\n"), ("T_g0", None)])
 def test_temperatures_are_bounded(key, line):
     if key == "T_a":
         text = protocol_text(sample(x0=0.93), _stage(
@@ -177,3 +177,12 @@ def test_temperatures_are_bounded(key, line):
                                     "duration: 1 s"))
     with pytest.raises(InputError, match=f"{key} must lie in"):
         parse_protocol_text(text, "t.yaml")
+
+
+def test_density_outside_the_window_is_an_input_error_not_a_crash():
+    """The dense-flow level rule evaluates e_p(rho_0); outside (rho_lp, rho_cp) that is
+    complex -- the rule must leave such samples to the density check."""
+    text = protocol_text(sample(e0=0.6), _stage(
+        "{axial: {strain_rate: 1e-4 /s}, radial: {stress: hold}}", "duration: 1 s"))
+    with pytest.raises(InputError, match="outside the elastic window"):
+        build_scene(parse_protocol_text(text, "t.yaml"))

@@ -191,3 +191,26 @@ def test_compaction_under_tapping():
     assert rates["tap_softly"] / rates["tap"] == pytest.approx(0.1, rel=0.2)  # ~ T_a
     assert rates["rest"] < 1e-5 * rates["tap"]  # stops (T_g decays in ~1 s), the density is kept
     assert st["rest"].data["T_g"][-1] < 1e-12
+
+
+def test_simple_shear_rotates_the_principal_axes_to_the_critical_state():
+    from gsh_lab.material.critical import angle_of_repose
+    from gsh_lab.models.tensor import critical_density_at_pressure
+
+    result = run("simple_shear")
+    assert result.ok
+    params = result.scene.params
+    x_c = critical_density_at_pressure(params, 5e5)
+    ratio_c = math.tan(math.radians(angle_of_repose(params, x_c)))
+    dense = stages_of(result, "dense")[0].data
+    loose = stages_of(result, "loose")[0].data
+    for d in (dense, loose):
+        assert d["principal_stress_angle"][0] == 0.0  # vertical major stress
+        assert abs(d["principal_stress_angle"][-1] - 45.0) < 0.05
+        assert d["tau_over_sigma_n"][-1] == pytest.approx(ratio_c, rel=2e-3)
+        assert abs(d["void_ratio"][-1] - params.void_ratio(x_c)) < 1e-3
+    i = int(np.argmax(dense["tau_over_sigma_n"]))
+    assert i < len(dense["time"]) // 2 and dense["tau_over_sigma_n"][-1] < 0.7 * \
+        dense["tau_over_sigma_n"][i]  # peak, softening
+    assert dense["eps_v"][-1] < 0.0 < loose["eps_v"][-1]  # dilates / contracts
+    assert np.all(np.diff(loose["tau_over_sigma_n"]) > 0)

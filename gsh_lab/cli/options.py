@@ -53,7 +53,7 @@ set_option = click.option(
 )
 level_option = click.option(
     "--level", default=None, metavar="LEVEL",
-    help="Model level (auto, hypoplastic, relaxational); overrides the protocol's.",
+    help="Model level (auto, hypoplastic, relaxational, dense_flow); overrides the protocol's.",
 )
 method_option = click.option(
     "--method", default=None, metavar="METHOD",
@@ -62,3 +62,17 @@ method_option = click.option(
 rtol_option = click.option(
     "--rtol", default=None, type=float, help="Relative tolerance; overrides the protocol's."
 )
+
+
+def check_output_path(path, overwrite: bool, what: str = "output") -> None:
+    """Refuse an existing ``path`` without ``--overwrite``, or one in a missing folder
+    (exit code 2, one line; the rule of ``gsh-lab run``)."""
+    if path is None:
+        return
+    if path.exists() and not overwrite:
+        fail_input(f"{path}: {what} exists; pass --overwrite to replace it")
+    if not path.parent.exists():
+        fail_input(f"{path}: folder {path.parent} does not exist")
+
+
+overwrite_option = click.option("--overwrite", is_flag=True, help="Replace existing output files.")

@@ -22,7 +22,19 @@ def _describe_control(ctl) -> str:
         return "p held" if ctl.value is None else f"p held at {ctl.value / 1e3:g} kPa"
     if ctl.kind == "volume":
         return "volume held (isochoric)"
+    if ctl.kind == "spring":
+        return f"soft spring {ctl.stiffness / 1e6:g} MPa, device at {ctl.value:g} /s"
     return f"stress rate {ctl.value / 1e3:g} kPa/s"
+
+
+def _describe_shear(shear) -> str:
+    if shear.normal == "height":
+        normal = "height held (eps_yy rate 0)"
+    elif shear.normal_stress is None:
+        normal = "sigma_yy held"
+    else:
+        normal = f"sigma_yy held at {shear.normal_stress / 1e3:g} kPa"
+    return f"d gamma_xy/dt = {shear.rate:g} /s, {normal}"
 
 
 def _describe_condition(c) -> str:
@@ -56,6 +68,9 @@ def validate(protocol, parameter_set, set_values, level):
     for st in scene.stages:
         ctl = ", ".join(f"{c}: {_describe_control(k)}" for c, k in zip(("xx", "yy", "zz"),
                                                                        st.controls))
+        shear = getattr(st, "shear", None)
+        if shear is not None:  # the principal rates above stand in for the level rule only
+            ctl = f"simple shear ({_describe_shear(shear)})"
         ends = [_describe_condition(c) for c in st.until]
         if st.duration is not None:
             ends.append(f"after {st.duration:g} s")

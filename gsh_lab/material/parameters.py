@@ -128,6 +128,28 @@ SPECS: dict[str, ParameterSpec] = {
             "compressional relative to shear heating of T_g", "2c-4, Tg1",
             lower=0.0, lower_inclusive=True, required=False, block="illustrative",
         ),
+        # -- not in sets I-III: needed only by the dense-flow level ----------------------------
+        ParameterSpec(
+            "b0_rho_cp", "pressure", "b_0 rho_cp",
+            "dense coefficient of rho b(rho) (w_T = rho b T_g^2/2); sets the kinetic pressure "
+            "P_T = g_p T_g^2", "2b-2, 2b-5", lower=0.0, lower_inclusive=True, required=False,
+            block="illustrative",
+        ),
+        ParameterSpec(
+            "b1_rho_cp", "pressure", "b_1 rho_cp^(a_1 + 1)",
+            "rarefied coefficient of rho b(rho) = b1 rho^(a1 + 1) + b0 rho (1 - rho/rho_cp)^a",
+            "2b-5", lower=0.0, lower_inclusive=True, required=False, block="illustrative",
+        ),
+        ParameterSpec(
+            "a_b1", "dimensionless", "a_1 (of b)",
+            "exponent of the rarefied term b1 rho^a1 of b (-1 in three dimensions)", "2b-5",
+            required=False, block="illustrative",
+        ),
+        ParameterSpec(
+            "eta10_over_b0_rho_cp", "time", "eta_10/(b_0 rho_cp)",
+            "viscosity scale: eta1 = eta10 r^-a_eta with eta10 = this times b0_rho_cp [Pa s]",
+            "2c-3, DD", lower=0.0, lower_inclusive=True, required=False, block="illustrative",
+        ),
     ]
 }
 

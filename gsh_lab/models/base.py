@@ -75,6 +75,21 @@ class Kernel(ABC):
     @abstractmethod
     def observe(self, c, v) -> dict[str, float]: ...
 
+    # -- hooks for levels whose stress depends on the strain rates (viscous stress) --------
+    def viscous_stress(self, c, v):
+        """Rate-dependent part of the compression-positive total stress,
+        ``(sigma_v, d sigma_v/d v)`` (a 3-vector and a 3 x 3 matrix), added to
+        :meth:`stress`; ``None`` (the default) where the stress is a function of the
+        state alone. ``sdot`` of :meth:`evaluate` is then the rate of the total stress
+        at frozen ``v``."""
+        return None
+
+    def constraint_rate(self, c) -> float:
+        """Rate [1/s] at which :class:`~gsh_lab.models.element.ElementSystem` pulls a held
+        total stress back to its target when it depends on ``v`` (the rate form cannot
+        carry ``d v/dt``); 0 (the default) for a stress of the state alone."""
+        return 0.0
+
 
 class ModelLevel(ABC):
     name: ClassVar[str]

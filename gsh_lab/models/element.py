@@ -17,6 +17,12 @@ closed right-hand side, including the solved rates: exact to rounding (no
 finite-difference noise), at the cost of one complex right-hand side per
 state component.
 
+A *spring* component (a soft spring between a loading device and the sample,
+paper Sec. "Soft Springs versus Step Motors") holds
+``d sigma_i/dt = K (v_device - v_i)`` (compression-positive rates) in the same
+Newton solve: its row gains ``-K`` on the diagonal, so it stays solvable past a
+peak as long as the sample's softening is slower than ``K``.
+
 Sign conventions: this module speaks the paper's language (tension-positive
 rates and strains, compression-positive stress). :func:`to_user` is the one
 place where strains become compression-positive.
@@ -32,6 +38,9 @@ from gsh_lab.models.base import Kernel
 
 STRAIN_RATE = "strain_rate"
 STRESS = "stress"
+#: a soft spring between a loading device and the sample (paper, Sec. "Soft Springs versus
+#: Step Motors"): ``d sigma_i/dt = K (v_device - v_i)`` (compression-positive rates)
+SPRING = "spring"
 
 _NEWTON_MAXITER = 40
 _COMPLEX_STEP = 1e-30
@@ -47,12 +56,21 @@ class Drive:
     weights : for a stress drive, the combination ``sum_k w_k sigma_k`` it holds (default:
         the component's own stress). ``(1/3, 1/3, 1/3)`` holds the mean stress ``p``;
         ``(1, -1, 0)`` with target 0 keeps ``sigma_xx = sigma_yy``.
+    stiffness : spring only: ``K`` [Pa per unit strain] of the spring between the device and
+        the sample. For ``kind == "spring"``, ``rate`` is the device's compression-positive
+        strain rate [1/s] (device displacement over the sample length), ``target`` the
+        component's stress at the stage start and ``strain0`` its compression-positive strain
+        there; the stress then follows
+        ``sigma = target + K (rate tau - (eps - strain0))``, held in rate form as
+        ``d sigma/dt = K (rate - d eps/dt)``.
     """
 
     kind: str
     rate: float = 0.0
     target: float = 0.0
     weights: tuple[float, float, float] | None = None
+    stiffness: float = 0.0
+    strain0: float = 0.0
 
 
 def to_user(strain_tension_positive):
@@ -109,7 +127,11 @@ class ElementSystem:
         self.t_start = float(t_start)
         self.kappa = float(kappa)
         self.Ta2 = float(T_a) ** 2  # ambient temperature of the stage, squared
-        self.S = [i for i, d in enumerate(self.drives) if d.kind == STRESS]
+        self.S = [i for i, d in enumerate(self.drives) if d.kind in (STRESS, SPRING)]
+        # springs: (row of the constraint, component, K); their row holds
+        # d sigma_i/dt - K v_i = K v_device (v_i tension-positive, v_device compression-positive)
+        self._springs = [(n, i, self.drives[i].stiffness) for n, i in enumerate(self.S)
+                         if self.drives[i].kind == SPRING]
         # the stress combination each stress drive holds (rows of the constraint matrix)
         self.W = [
             self.drives[i].weights or tuple(1.0 if k == i else 0.0 for k in range(3))
@@ -134,18 +156,39 @@ class ElementSystem:
         return v
 
     # -- stress targets ----------------------------------------------------
-    def target(self, t):
+    def target(self, t, y=None):
+        """Stress targets of the stress-controlled components at time ``t``; a spring's
+        target depends on the sample's strain, so it needs the state ``y``."""
         tau = t - self.t_start
-        return [self.drives[i].target + self.drives[i].rate * tau for i in self.S]
+        out = []
+        for i in self.S:
+            d = self.drives[i]
+            if d.kind == SPRING:
+                eps = -y[i]  # compression-positive (complex-safe: the Jacobian sees it)
+                out.append(d.target + d.stiffness * (d.rate * tau - (eps - d.strain0)))
+            else:
+                out.append(d.target + d.rate * tau)
+        return out
+
+    def device_strain(self, t, y):
+        """Compression-positive device strains: ``strain0 + rate tau`` on spring components,
+        the sample's own strain on the others (a stiff device)."""
+        tau = t - self.t_start
+        return [d.strain0 + d.rate * tau if d.kind == SPRING else -float(y[i])
+                for i, d in enumerate(self.drives)]
 
     def residual(self, t, y):
         """Largest relative deviation of a stress-controlled component from its target."""
         if not self.S:
             return 0.0
-        s = [a.real for a in self.kernel.stress(self.kernel.prepare(y, self.Ta2))]
+        c = self.kernel.prepare(y, self.Ta2)
+        s = [a.real for a in self.kernel.stress(c)]
+        if self.kernel.constraint_rate(c):  # the stress depends on v: at the solved rates
+            v = self.solve_rates(t, list(y), c, guess=self._v_cache)[0]
+            s = [a + b.real for a, b in zip(s, self.kernel.viscous_stress(c, v)[0])]
         size = max(abs(a) for a in s)
         worst = 0.0
-        for w, tgt in zip(self.W, self.target(t)):
+        for w, tgt in zip(self.W, self.target(t, y)):
             held = w[0] * s[0] + w[1] * s[1] + w[2] * s[2]
             worst = max(worst, abs(held - tgt) / max(abs(tgt), size, 1.0))
         return worst
@@ -169,9 +212,12 @@ class ElementSystem:
             return v, ydot, sdot, J
         W = self.W
         goal = [self.drives[i].rate for i in S]
-        if self.kappa:
+        for n, _i, K in self._springs:
+            goal[n] *= K
+        kv = k.constraint_rate(c)  # > 0 where the stress depends on v (dense flow)
+        if self.kappa and not kv:
             sigma = k.stress(c)
-            for n, (w, tgt) in enumerate(zip(W, self.target(t))):
+            for n, (w, tgt) in enumerate(zip(W, self.target(t, y))):
                 held = w[0] * sigma[0] + w[1] * sigma[1] + w[2] * sigma[2]
                 goal[n] += self.kappa * (tgt - held)
         converged = False
@@ -180,6 +226,11 @@ class ElementSystem:
             self.newton_iterations += 1
             F = [w[0] * sdot[0] + w[1] * sdot[1] + w[2] * sdot[2] - g for w, g in zip(W, goal)]
             Jss = [[w[0] * J[0][j] + w[1] * J[1][j] + w[2] * J[2][j] for j in S] for w in W]
+            for n, i, K in self._springs:
+                F[n] -= K * v[i]
+                Jss[n][n] -= K
+            if kv:
+                self._pull_to_target(c, v, kv + self.kappa, t, y, F, Jss)
             try:
                 dv = _solve_small(Jss, F)
             except (ZeroDivisionError, OverflowError):
@@ -198,6 +249,17 @@ class ElementSystem:
         if not converged:
             self.newton_failures += 1
         return v, ydot, sdot, J
+
+    def _pull_to_target(self, c, v, rate, t, y, F, Jss):
+        """``F_n += rate (held total stress - target)``, the viscous stress taken at ``v``:
+        a stabilized rate form for a stress that depends on ``v`` (exact once stationary;
+        see :mod:`gsh_lab.models.dense_flow`)."""
+        sv, M = self.kernel.viscous_stress(c, v)
+        s = self.kernel.stress(c)
+        for n, (w, tgt) in enumerate(zip(self.W, self.target(t, y))):
+            F[n] += rate * (sum(w[a] * (s[a] + sv[a]) for a in range(3)) - tgt)
+            for m, j in enumerate(self.S):
+                Jss[n][m] += rate * sum(w[a] * M[a][j] for a in range(3))
 
     def rates_ok(self, t, y) -> bool:
         """Do rates holding the stress targets exist at this (accepted) state?"""
@@ -238,4 +300,6 @@ class ElementSystem:
             return 1.0
         v, _, _, J = self.solve_rates(t, y, guess=self._v_cache, need_J=True)
         rows = [[w[0] * J[0][j] + w[1] * J[1][j] + w[2] * J[2][j] for j in self.S] for w in self.W]
+        for n, _i, K in self._springs:
+            rows[n][n] -= K
         return _det_small(rows).real

@@ -8,6 +8,7 @@ Unknown keys are errors (with a suggestion), never ignored. See
 
 from __future__ import annotations
 
+from dataclasses import replace
 from difflib import get_close_matches
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,7 @@ from gsh_lab.protocol.schema import (
     OutputSpec,
     Protocol,
     SampleSpec,
+    ShearControl,
     SolverSpec,
     StageSpec,
 )
@@ -34,6 +36,9 @@ CONTROL_KINDS = {"strain_rate": "rate", "stress": "pressure", "stress_rate": Non
 CONDITION_KINDS = ("rises_to", "falls_to", "reaches")
 DENSITY_KINDS = ("void_ratio", "density_ratio", "relative_density")
 PREPARATIONS = ("consolidated", "at_rest")
+#: largest T_g0 and T_a accepted [units of f0/s]: the granular temperature of shear at 1e5 /s,
+#: above the dense-flow scenes' rates (up to 2e4 /s)
+MAX_TEMPERATURE = 1e5
 
 
 def _check_keys(node: dict, allowed, path: str | None, required=()):
@@ -110,7 +115,7 @@ def _solver(node, path="solver") -> SolverSpec:
     if node is None:
         return SolverSpec()
     node = _mapping(node, path)
-    keys = ("method", "rtol", "atol", "max_steps", "constraint_stabilization")
+    keys = ("method", "rtol", "atol", "max_steps", "constraint_stabilization", "fast_path")
     _check_keys(node, keys, path)
     method = node.get("method", "auto")
     if not isinstance(method, str):
@@ -131,7 +136,10 @@ def _solver(node, path="solver") -> SolverSpec:
     kappa = parse_quantity(kappa, "rate", f"{path}.constraint_stabilization")
     if kappa < 0:
         raise InputError("must not be negative", path=f"{path}.constraint_stabilization")
-    return SolverSpec(method, rtol, atol, max_steps, kappa)
+    fast_path = node.get("fast_path", True)
+    if not isinstance(fast_path, bool):
+        raise InputError(f"expected true or false, got {fast_path!r}", path=f"{path}.fast_path")
+    return SolverSpec(method, rtol, atol, max_steps, kappa, fast_path)
 
 
 def _stress_state(node, path: str) -> tuple[float, float, float]:
@@ -194,9 +202,10 @@ def _sample(name: str, node, path: str) -> SampleSpec:
     T_g0 = None
     if "T_g0" in node:
         T_g0 = parse_quantity(node["T_g0"], "dimensionless", f"{path}.T_g0")
-        if not 0.0 <= T_g0 <= 1.0:
+        if not 0.0 <= T_g0 <= MAX_TEMPERATURE:
             raise InputError(
-                f"T_g0 must lie in [0, 1] (units of f0/s: 1 is a shear rate of 1/s), got {T_g0:g}",
+                f"T_g0 must lie in [0, {MAX_TEMPERATURE:g}] (units of f0/s: 1 is a shear rate "
+                f"of 1/s), got {T_g0:g}",
                 path=f"{path}.T_g0")
     return SampleSpec(name=name, density=DensitySpec(kind, value), stress=stress,
                       preparation=prep, T_g0=T_g0)
@@ -221,6 +230,72 @@ def _component(node, path: str) -> ComponentControl:
             )
         return ComponentControl(kind, value)
     return ComponentControl(kind, _rate_or_pressure_rate(raw, kpath))
+
+
+def _spring(node, path: str) -> ComponentControl:
+    """``axial: {spring: {stiffness: 5 MPa, rate: 1e-6 /s}}``: a soft spring of stiffness
+    ``K`` [Pa per unit strain] between the sample and a device moving at ``rate``."""
+    node = _mapping(node, path)
+    _check_keys(node, ("stiffness", "rate"), path, required=("stiffness", "rate"))
+    K = _positive(parse_quantity(node["stiffness"], "pressure", f"{path}.stiffness"),
+                  f"{path}.stiffness", "spring stiffness")
+    return ComponentControl("spring", parse_quantity(node["rate"], "rate", f"{path}.rate"), K)
+
+
+DEVICE_KINDS = ("spring", "step_motor")
+
+
+def _step_motor_stages(node, path: str, names: set, suffix: str, index: int) -> list[StageSpec]:
+    """``axial: {step_motor: {rate, pulse, pause, steps}}``: ``steps`` times a pulse at the
+    strain rate ``rate`` for ``pulse`` seconds, then a pause (rate 0) for ``pause`` seconds,
+    expanded to stages ``<name>_pulse_k``, ``<name>_pause_k`` (each restarts the integrator,
+    so the kinks of the rate cost no accuracy). The other components keep their control."""
+    node = _mapping(node, path)
+    for key in ("duration", "until"):
+        if key in node:
+            raise InputError("a step_motor stage ends after its 'steps' pulses and pauses; "
+                             f"remove '{key}'", path=f"{path}.{key}")
+    _check_keys(node, ("name", "control", "output", "T_a"), path, required=("control",))
+    control = _mapping(node["control"], f"{path}.control")
+    axial_key = "axial" if "axial" in control else "zz"
+    apath = f"{path}.control.{axial_key}"
+    axial = _mapping(control[axial_key], apath)
+    _check_keys(axial, ("step_motor",), apath)
+    mpath = f"{apath}.step_motor"
+    motor = _mapping(axial["step_motor"], mpath)
+    _check_keys(motor, ("rate", "pulse", "pause", "steps"), mpath,
+                required=("rate", "pulse", "pause", "steps"))
+    parse_quantity(motor["rate"], "rate", f"{mpath}.rate")
+    for key in ("pulse", "pause"):
+        _positive(parse_quantity(motor[key], "time", f"{mpath}.{key}"), f"{mpath}.{key}", key)
+    steps = motor["steps"]
+    if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
+        raise InputError(f"steps must be a positive integer, got {steps!r}",
+                         path=f"{mpath}.steps")
+    if 2 * steps > MAX_STAGES:
+        raise InputError(f"the step motor expands to more than {MAX_STAGES} stages",
+                         path=f"{mpath}.steps")
+    base = node.get("name", f"stage{index}")
+    if not isinstance(base, str):
+        raise InputError(f"stage name must be text, got {base!r}", path=f"{path}.name")
+    out = []
+    for k in range(1, steps + 1):
+        for part, rate, key in (("pulse", motor["rate"], "pulse"), ("pause", "0 /s", "pause")):
+            sub = {"name": f"{base}_{part}_{k}",
+                   "control": {**control, axial_key: {"strain_rate": rate}},
+                   "duration": motor[key], "output": node.get("output", {"points": 21})}
+            if "T_a" in node:
+                sub["T_a"] = node["T_a"]
+            out.append(replace(_stage(sub, path, names, suffix, index), device="step_motor"))
+    return out
+
+
+def _is_step_motor(node) -> bool:
+    control = node.get("control") if isinstance(node, dict) else None
+    if not isinstance(control, dict):
+        return False
+    axial = control.get("axial", control.get("zz"))
+    return isinstance(axial, dict) and "step_motor" in axial
 
 
 RADIAL_KINDS = ("p", "volume")
@@ -251,11 +326,19 @@ def _radial_invariant(node, path: str) -> ComponentControl | None:
 
 def _controls(node, path: str):
     node = _mapping(node, path)
-    _check_keys(node, ("axial", "radial", "xx", "yy", "zz"), path)
+    _check_keys(node, ("axial", "radial", "xx", "yy", "zz", "simple_shear"), path)
     assigned: dict[str, tuple[ComponentControl, str]] = {}
     for key, sub in node.items():
         targets = {"axial": ("zz",), "radial": ("xx", "yy")}.get(key, (key,))
         ctl = _radial_invariant(sub, f"{path}.{key}") if key == "radial" else None
+        if isinstance(sub, dict) and any(k in sub for k in DEVICE_KINDS):
+            if key not in ("axial", "zz"):
+                raise InputError("loading devices (spring, step_motor) drive the axial "
+                                 "component only", path=f"{path}.{key}")
+            if "step_motor" in sub:  # only reached if the stage was not expanded
+                raise InputError("step_motor is a stage of its own", path=f"{path}.{key}")
+            _check_keys(sub, ("spring",), f"{path}.{key}")
+            ctl = _spring(sub["spring"], f"{path}.{key}.spring")
         if ctl is None:
             ctl = _component(sub, f"{path}.{key}")
         for comp in targets:
@@ -357,9 +440,46 @@ def _stages(nodes, path: str, names: set, suffix: str = "") -> list[StageSpec]:
                 if len(out) > MAX_STAGES:
                     raise InputError(f"the protocol expands to more than {MAX_STAGES} stages",
                                      path=f"{here}.repeat")
+        elif _is_step_motor(node):
+            out.extend(_step_motor_stages(node, here, names, suffix, len(out)))
+            if len(out) > MAX_STAGES:
+                raise InputError(f"the protocol expands to more than {MAX_STAGES} stages",
+                                 path=here)
         else:
             out.append(_stage(node, here, names, suffix, len(out)))
     return out
+
+
+SHEAR_NORMALS = ("normal_stress", "height")
+
+
+def _simple_shear(node, path: str):
+    """``control: {simple_shear: {rate: <rate>, normal_stress: hold | <pressure>}}`` or
+    ``{rate: .., height: hold}`` -> (principal rates for the level rule, ShearControl)."""
+    _check_keys(node, ("simple_shear",), path)
+    spath = f"{path}.simple_shear"
+    sub = _mapping(node["simple_shear"], spath)
+    _check_keys(sub, ("rate", *SHEAR_NORMALS), spath, required=("rate",))
+    rate = parse_quantity(sub["rate"], "rate", f"{spath}.rate")
+    normals = [k for k in SHEAR_NORMALS if k in sub]
+    if len(normals) != 1:
+        raise InputError(f"give exactly one of {', '.join(SHEAR_NORMALS)}", path=spath)
+    key = normals[0]
+    raw = sub[key]
+    value = None
+    if key == "height" and raw != "hold":
+        raise InputError("height takes 'hold' (eps_yy is then kept at rate 0)",
+                         path=f"{spath}.height")
+    if key == "normal_stress" and raw != "hold":
+        value = parse_quantity(raw, "pressure", f"{spath}.normal_stress")
+        if not value > 0.0:
+            raise InputError(f"normal stress must be positive (compression), got {value:g} Pa",
+                             path=f"{spath}.normal_stress")
+    shear = ShearControl(rate, "stress" if key == "normal_stress" else "height", value)
+    half = ComponentControl("strain_rate", 0.5 * rate)
+    principal = (half, ComponentControl("strain_rate", -0.5 * rate),
+                 ComponentControl("strain_rate", 0.0))
+    return principal, shear
 
 
 def _stage(node, path: str, names: set, suffix: str = "", index: int = 0) -> StageSpec:
@@ -375,7 +495,11 @@ def _stage(node, path: str, names: set, suffix: str = "", index: int = 0) -> Sta
     if name in names:
         raise InputError(f"duplicate stage name {name!r}", path=f"{path}.name")
     names.add(name)
-    controls = _controls(node["control"], f"{path}.control")
+    shear = None
+    if isinstance(node["control"], dict) and "simple_shear" in node["control"]:
+        controls, shear = _simple_shear(node["control"], f"{path}.control")
+    else:
+        controls = _controls(node["control"], f"{path}.control")
     duration = node.get("duration")
     if duration is not None:
         duration = _positive(parse_quantity(duration, "time", f"{path}.duration"),
@@ -391,11 +515,13 @@ def _stage(node, path: str, names: set, suffix: str = "", index: int = 0) -> Sta
         raise InputError("a stage needs a 'duration' or an 'until' condition", path=path)
     output = _output(node.get("output"), f"{path}.output")
     T_a = parse_quantity(node.get("T_a", 0.0), "dimensionless", f"{path}.T_a")
-    if not 0.0 <= T_a <= 1.0:
+    if not 0.0 <= T_a <= MAX_TEMPERATURE:
         raise InputError(
-            f"T_a must lie in [0, 1] (units of f0/s: 1 is a shear rate of 1/s), got {T_a:g}",
+            f"T_a must lie in [0, {MAX_TEMPERATURE:g}] (units of f0/s: 1 is a shear rate of "
+            f"1/s), got {T_a:g}",
             path=f"{path}.T_a")
-    return StageSpec(name, controls, duration, until, output, path, T_a)
+    device = "spring" if any(c.kind == "spring" for c in controls) else None
+    return StageSpec(name, controls, duration, until, output, path, T_a, device, shear)
 
 
 def parse_protocol_data(
@@ -432,6 +558,12 @@ def parse_protocol_data(
                 )
             samples.append(_sample(sname, snode, f"samples.{sname}"))
         stages = tuple(_stages(data["stages"], "stages", set()))
+        if any(st.shear for st in stages):  # the tensor element has no loading devices
+            for st in stages:
+                if st.device:
+                    raise InputError(f"a loading device ({st.device}) cannot be combined with "
+                                     "simple shear in one protocol (the tensor element has "
+                                     "none)", path=f"{st.path}.control")
     except InputError as exc:
         raise InputError(exc.message, source, exc.path) from None
     return Protocol(

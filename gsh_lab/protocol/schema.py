@@ -32,6 +32,7 @@ class SolverSpec:
     atol: float | None = None  # None: rtol * 1e-3 (strain units)
     max_steps: int = 200_000
     constraint_stabilization: float = 0.0  # kappa [1/s] of the mixed-control drift correction
+    fast_path: bool = True  # use the axisymmetric closed-form path where it applies
 
 
 @dataclass(frozen=True)
@@ -52,10 +53,26 @@ class SampleSpec:
 @dataclass(frozen=True)
 class ComponentControl:
     """``kind``: ``strain_rate`` [1/s], ``stress`` (hold; ``value`` None = hold current)
-    [Pa], or ``stress_rate`` [Pa/s]."""
+    [Pa], ``stress_rate`` [Pa/s], or ``spring`` (a soft spring to a loading device:
+    ``value`` the device's strain rate [1/s], ``stiffness`` the spring's [Pa per unit
+    strain])."""
 
     kind: str
     value: float | None
+    stiffness: float | None = None
+
+
+@dataclass(frozen=True)
+class ShearControl:
+    """Simple shear in the xy plane (y the normal direction), run on the tensor element
+    (:mod:`gsh_lab.models.tensor`). ``rate``: engineering shear strain rate
+    ``dgamma_xy/dt = 2 deps_xy/dt`` [1/s]; ``normal``: ``stress`` (``sigma_yy`` held at
+    ``normal_stress``, None = its value at the stage start) or ``height`` (``eps_yy`` rate 0).
+    ``eps_xx``, ``eps_zz``, ``eps_yz``, ``eps_xz`` are kept at rate 0."""
+
+    rate: float
+    normal: str
+    normal_stress: float | None = None
 
 
 @dataclass(frozen=True)
@@ -86,6 +103,12 @@ class StageSpec:
     output: OutputSpec
     path: str  # key path, e.g. "stages[0]"
     T_a: float = 0.0  # ambient granular temperature during the stage (vibration, tapping)
+    #: loading device of the stage: None (stiff), "spring", or "step_motor" (a pulse or a
+    #: pause of a step-motor block, expanded by the parser)
+    device: str | None = None
+    #: simple shear (tensor element); ``controls`` then holds the principal rates of the
+    #: imposed shear rate tensor (+-rate/2, 0: what the level rule reads), not the controls
+    shear: ShearControl | None = None
 
 
 @dataclass(frozen=True)

@@ -31,12 +31,36 @@ def _stage_attrs(stage) -> dict:
         "message": stage.message,
         "event": stage.event or "",
         "controls": _json(
-            {c: {"kind": ctl.kind, "value": ctl.value} for c, ctl in zip("xyz", spec.controls)}
+            {c: {"kind": ctl.kind, "value": ctl.value,
+                 **({"stiffness": ctl.stiffness} if getattr(ctl, "stiffness", None) else {})}
+             for c, ctl in zip("xyz", spec.controls)}
         ),
         "duration": spec.duration if spec.duration is not None else np.nan,
         "until": _json([vars(c) for c in spec.until]),
         "T_a": spec.T_a,
+        "shear": _json(vars(spec.shear) if getattr(spec, "shear", None) else None),
     }
+
+
+_PARAMETER_JSON: list = [None, None]  # the last ParameterSet written, and its JSON texts
+
+
+def _parameter_json(params) -> tuple[str, str, str]:
+    """The JSON texts of a parameter set's units, provenance and meta. A sweep writes
+    the same (immutable) set for many runs: the last one's texts are kept."""
+    if _PARAMETER_JSON[0] is not params:
+        info = json.loads(params.to_json())
+        _PARAMETER_JSON[:] = [params, (_json(info["units"]), _json(info["provenance"]),
+                                       _json(params.meta))]
+    return _PARAMETER_JSON[1]
+
+
+def _element(scene) -> str:
+    """``tensor`` if the scene runs on the full-tensor element (simple shear), else
+    ``principal`` (fixed principal axes)."""
+    from gsh_lab.models.tensor import uses_tensor_element
+
+    return "tensor" if uses_tensor_element(scene.stages) else "principal"
 
 
 def write_result(path: str | Path, result, command: list[str] | None = None,
@@ -49,80 +73,11 @@ def write_result(path: str | Path, result, command: list[str] | None = None,
     import h5py
 
     path = Path(path)
-    scene = result.scene
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
     os.close(fd)
     try:
         with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = FORMAT
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["gsh_lab_version"] = __version__
-            f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-            f.attrs["protocol_name"] = scene.protocol.name
-            f.attrs["protocol_file"] = scene.protocol.source
-            f.attrs["protocol_text"] = scene.protocol.text
-            f.attrs["command"] = " ".join(command if command is not None else sys.argv)
-            f.attrs["status"] = "ok" if result.ok else "breakdown"
-            f.attrs["warnings"] = _json(scene.warnings)
-            f.attrs["wall_time"] = result.wall_time
-
-            g = f.create_group("parameters")
-            for name, value in scene.params.values.items():
-                g.attrs[name] = value
-            info = json.loads(scene.params.to_json())
-            g.attrs["units"] = _json(info["units"])
-            g.attrs["provenance"] = _json(info["provenance"])
-            g.attrs["set_name"] = scene.params.name
-            g.attrs["set_source"] = scene.params.source
-            g.attrs["set_meta"] = _json(scene.params.meta)
-            g.attrs["set_text"] = scene.params.text
-            g.attrs["rho_lp_over_rho_cp"] = scene.params.rho_lp_ratio
-
-            g = f.create_group("model")
-            g.attrs["level"] = scene.level.name
-            g.attrs["level_reason"] = scene.level_reason
-            g.attrs["description"] = scene.level.description
-            g.attrs["options"] = _json(scene.level.options)
-
-            g = f.create_group("solver")
-            for k, v in scene.solver_settings.items():
-                g.attrs[k] = v
-
-            if comparison is not None:
-                g = f.create_group("comparison")
-                g.attrs["lean_level"] = comparison["lean"]
-                g.attrs["rich_level"] = comparison["rich"] or ""
-                g.attrs["wall_ratio"] = comparison["wall_ratio"]
-                g.attrs["nfev_ratio"] = comparison["nfev_ratio"]
-                g.attrs["note"] = comparison["note"]
-                g.attrs["differences"] = _json(comparison["differences"])
-
-            runs = f.create_group("runs")
-            for sample in result.samples:
-                plan = sample.plan
-                rg = runs.create_group(plan.spec.name)
-                rg.attrs["status"] = "ok" if sample.ok else "breakdown"
-                rg.attrs["preparation"] = plan.spec.preparation
-                rg.attrs["density_spec"] = _json(vars(plan.spec.density))
-                rg.attrs["density_ratio0"] = plan.x0
-                rg.attrs["void_ratio0"] = plan.void_ratio0
-                rg.attrs["stress0"] = np.array(plan.spec.stress)
-                rg.attrs["T_g0"] = float(plan.y0[6]) if len(plan.y0) > 6 else np.nan
-                sg = rg.create_group("stages")
-                for stage in sample.stages:
-                    name = f"{stage.index:02d}_{stage.spec.name}"
-                    st = sg.create_group(name)
-                    for k, v in _stage_attrs(stage).items():
-                        st.attrs[k] = v
-                    for k, v in stage.stats.items():
-                        st.attrs[k] = v if not isinstance(v, (list, dict)) else _json(v)
-                    for k, arr in stage.data.items():
-                        ds = st.create_dataset(k, data=np.asarray(arr, dtype=float))
-                        if k in VARIABLES:
-                            ds.attrs["units"] = VARIABLES[k][1]
-                            ds.attrs["description"] = VARIABLES[k][2]
-                        elif k in _TENSORS:
-                            ds.attrs["units"], ds.attrs["description"] = _TENSORS[k]
+            write_result_group(f, result, command, comparison)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -130,9 +85,91 @@ def write_result(path: str | Path, result, command: list[str] | None = None,
     return path
 
 
+def write_result_group(f, result, command: list[str] | None = None,
+                       comparison: dict | None = None) -> None:
+    """Write ``result`` into the open h5py group ``f`` with the layout of a result file.
+
+    :func:`write_result` calls it on the root of a new file; ``gsh-lab sweep`` calls it
+    on one group per run, so every run of a sweep has the layout of a standalone file.
+    """
+    scene = result.scene
+    f.attrs["format"] = FORMAT
+    f.attrs["format_version"] = FORMAT_VERSION
+    f.attrs["gsh_lab_version"] = __version__
+    f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    f.attrs["protocol_name"] = scene.protocol.name
+    f.attrs["protocol_file"] = scene.protocol.source
+    f.attrs["protocol_text"] = scene.protocol.text
+    f.attrs["command"] = " ".join(command if command is not None else sys.argv)
+    f.attrs["status"] = "ok" if result.ok else "breakdown"
+    f.attrs["warnings"] = _json(scene.warnings)
+    f.attrs["wall_time"] = result.wall_time
+
+    g = f.create_group("parameters")
+    for name, value in scene.params.values.items():
+        g.attrs[name] = value
+    units, provenance, meta = _parameter_json(scene.params)
+    g.attrs["units"] = units
+    g.attrs["provenance"] = provenance
+    g.attrs["set_name"] = scene.params.name
+    g.attrs["set_source"] = scene.params.source
+    g.attrs["set_meta"] = meta
+    g.attrs["set_text"] = scene.params.text
+    g.attrs["rho_lp_over_rho_cp"] = scene.params.rho_lp_ratio
+
+    g = f.create_group("model")
+    g.attrs["level"] = scene.level.name
+    g.attrs["level_reason"] = scene.level_reason
+    g.attrs["element"] = _element(scene)
+    g.attrs["description"] = scene.level.description
+    g.attrs["options"] = _json(scene.level.options)
+
+    g = f.create_group("solver")
+    for k, v in scene.solver_settings.items():
+        g.attrs[k] = v
+
+    if comparison is not None:
+        g = f.create_group("comparison")
+        g.attrs["lean_level"] = comparison["lean"]
+        g.attrs["rich_level"] = comparison["rich"] or ""
+        g.attrs["wall_ratio"] = comparison["wall_ratio"]
+        g.attrs["nfev_ratio"] = comparison["nfev_ratio"]
+        g.attrs["note"] = comparison["note"]
+        g.attrs["differences"] = _json(comparison["differences"])
+
+    runs = f.create_group("runs")
+    for sample in result.samples:
+        plan = sample.plan
+        rg = runs.create_group(plan.spec.name)
+        rg.attrs["status"] = "ok" if sample.ok else "breakdown"
+        rg.attrs["preparation"] = plan.spec.preparation
+        rg.attrs["density_spec"] = _json(vars(plan.spec.density))
+        rg.attrs["density_ratio0"] = plan.x0
+        rg.attrs["void_ratio0"] = plan.void_ratio0
+        rg.attrs["stress0"] = np.array(plan.spec.stress)
+        rg.attrs["T_g0"] = float(plan.y0[6]) if len(plan.y0) > 6 else np.nan
+        sg = rg.create_group("stages")
+        for stage in sample.stages:
+            name = f"{stage.index:02d}_{stage.spec.name}"
+            st = sg.create_group(name)
+            for k, v in _stage_attrs(stage).items():
+                st.attrs[k] = v
+            for k, v in stage.stats.items():
+                st.attrs[k] = v if not isinstance(v, (list, dict)) else _json(v)
+            for k, arr in stage.data.items():
+                ds = st.create_dataset(k, data=np.asarray(arr, dtype=float))
+                if k in VARIABLES:
+                    ds.attrs["units"] = VARIABLES[k][1]
+                    ds.attrs["description"] = VARIABLES[k][2]
+                elif k in _TENSORS:
+                    ds.attrs["units"], ds.attrs["description"] = _TENSORS[k]
+
+
 _TENSORS = {
-    "strain": ("1", "principal log strain tensor, compression-positive"),
-    "stress": ("Pa", "principal total stress tensor, compression-positive"),
+    "strain": ("1", "log strain tensor (diagonal in fixed principal axes; the integral of "
+               "-v_ij on the tensor element), compression-positive"),
+    "stress": ("Pa", "total stress tensor (diagonal in fixed principal axes), "
+               "compression-positive"),
     "elastic_strain": ("1", "principal elastic strain tensor -u_ij, compression-positive"),
     "strain_rate": ("1/s", "principal rate of deformation -v_ij, compression-positive"),
 }
@@ -142,14 +179,20 @@ def read_result(path: str | Path) -> dict:
     """Read a result file into ``{sample: [(stage_name, attrs, {dataset: array})]}``."""
     import h5py
 
-    out: dict = {}
     with h5py.File(path, "r") as f:
         if f.attrs.get("format") != FORMAT:
             raise ValueError(f"{path}: not a gsh-lab result file")
-        for sample, rg in f["runs"].items():
-            stages = []
-            for name in sorted(rg["stages"]):
-                st = rg["stages"][name]
-                stages.append((name, dict(st.attrs), {k: st[k][()] for k in st}))
-            out[sample] = stages
+        return read_result_group(f)
+
+
+def read_result_group(f) -> dict:
+    """Like :func:`read_result`, for an open group with the layout of a result file
+    (the root of a result file, or ``/runs/<id>`` of a sweep file)."""
+    out: dict = {}
+    for sample, rg in f["runs"].items():
+        stages = []
+        for name in sorted(rg["stages"]):
+            st = rg["stages"][name]
+            stages.append((name, dict(st.attrs), {k: st[k][()] for k in st}))
+        out[sample] = stages
     return out

@@ -15,7 +15,9 @@ sample's initial state; SI units (Pa, s).
 /parameters               attrs: one per parameter (SI value), units, provenance,
                                  set_name, set_source, set_meta, set_text (JSON or
                                  text), rho_lp_over_rho_cp
-/model                    attrs: level, level_reason, description, options (JSON)
+/model                    attrs: level, level_reason, element ('principal': fixed
+                                 principal axes, or 'tensor': full symmetric tensors,
+                                 simple shear), description, options (JSON)
 /solver                   attrs: method, method_reason, rtol, atol (accuracy asked
                                  of the outputs), tolerance_safety, integrator_rtol,
                                  integrator_atol, max_steps, constraint_stabilization,
@@ -28,14 +30,22 @@ sample's initial state; SI units (Pa, s).
                                  without a T_g state)
 /runs/<sample>/stages/<NN>_<stage>
     datasets (N output points):
-      (N,3,3)  strain, elastic_strain, strain_rate [1/s], stress [Pa]
+      (N,3,3)  strain, elastic_strain, strain_rate [1/s], stress [Pa] (diagonal
+               with element 'principal'; off-diagonal terms with 'tensor')
       (N)      time [s]; p, q, sigma_a, sigma_r, sigma_s, sigma_xx..sigma_zz [Pa];
                eps_a, eps_r, eps_v, eps_q, eps_a_engineering, eps_xx..eps_zz;
                void_ratio, density_ratio (rho/rho_cp), T_g, alpha, Delta, u_s,
-               stress_ratio (q/p), q_over_sigma_r, convexity_margin
+               stress_ratio (q/p), q_over_sigma_r, convexity_margin, eps_device
+               (the loading device's strain; the sample's eps_a without a spring);
+               level 'dense_flow' adds P_T, viscous_shear_stress, viscous_pressure [Pa];
+               element 'tensor' adds eps_xy, gamma_xy (= 2 eps_xy), sigma_xy [Pa],
+               tau_over_sigma_n (sigma_xy/sigma_yy), principal_stress_angle [deg]
     attrs: status ('completed', 'stopped', 'failed', 'incomplete', 'skipped'),
            message, event, controls (JSON), duration, until (JSON),
            nfev, njev, nlu, n_steps, wall_time [s], constraint_residual
            (largest relative deviation of a held stress), t_start, t_end,
-           stress_controlled (JSON), newton_iterations, newton_failures, T_a
+           stress_controlled (JSON), newton_iterations, newton_failures, T_a,
+           shear (JSON: the simple-shear control, or null), method_used (the method
+           that ran the stage, and why if it was a fallback), jacobian (its kind),
+           grid_nfev (only after a grid method's fallback)
 """

@@ -23,8 +23,18 @@ Model-level rule ("model no more than a scene needs")
   modulus) for stages driven by stress rates only.
 * **relaxational** -- otherwise: a held stress with no driving rate (creep,
   relaxation), any ``T_a`` (vibration, tapping), a prescribed ``T_g0`` or a
-  sample at rest, or rates below the hypoplastic range (the quasi-elastic
-  regime). ``T_g`` then has its own dynamics [Tg2].
+  sample at rest, rates below the hypoplastic range (the quasi-elastic
+  regime), or a loading device (soft spring, step motor: the paper's point is
+  the ``T_g`` they excite; forcing hypoplastic then only warns). ``T_g`` then
+  has its own dynamics [Tg2].
+
+* **dense_flow** -- some stage shears so fast that the kinetic pressure matters:
+  ``e_p(rho_0) rate^2 >= DENSE_FLOW_FRACTION p_0`` (1e-3) for some sample
+  (initial density ``rho_0`` and mean stress ``p_0``; ``e_p = g_p f^2`` of
+  [3b-17], ``rate`` as above). With the shipped illustrative values that is
+  about 1e3 /s at 500 kPa (set I). Needs the set's dense-flow parameters
+  (``b0_rho_cp, b1_rho_cp, a_b1, eta10_over_b0_rho_cp``); without them the row
+  does not apply. It covers everything the relaxational level does.
 
 Forcing ``hypoplastic`` on a scene that needs ``T_g`` dynamics (held stress,
 ``T_a``, ``T_g0``) is refused; forcing it at low rates is allowed with a warning.
@@ -67,6 +77,10 @@ class Scene:
     samples: list[SamplePlan]
     stages: tuple[StageSpec, ...]
     warnings: list[str] = field(default_factory=list)
+    #: the method was chosen automatically: the default grid method runs only stages on the
+    #: axisymmetric fast path; other stages use its fallback (events per step are cheaper
+    #: there than on the whole output grid)
+    auto_method: bool = False
 
     @property
     def solver_settings(self) -> dict:
@@ -81,16 +95,17 @@ class Scene:
             "integrator_atol": METHODS[self.method].safety * self.atol,
             "max_steps": s.max_steps,
             "constraint_stabilization": s.constraint_stabilization,
-            "jacobian": "complex-step of the closed right-hand side (exact to rounding)"
-            if METHODS[self.method].uses_jacobian
-            else "not used",
+            "jacobian": "symbolic (generated) on the axisymmetric fast path, complex-step of "
+            "the closed right-hand side otherwise (both exact to rounding); per stage in its "
+            "'jacobian' attribute" if METHODS[self.method].uses_jacobian else "not used",
+            "fast_path": s.fast_path,
         }
 
 
 def stage_is_driven(stage: StageSpec) -> bool:
     """True if some component has a non-zero strain rate or stress rate."""
     return any(
-        c.kind in ("strain_rate", "stress_rate") and c.value not in (None, 0.0)
+        c.kind in ("strain_rate", "stress_rate", "spring") and c.value not in (None, 0.0)
         for c in stage.controls
     )
 
@@ -150,6 +165,42 @@ def _initial_moduli(protocol: Protocol, params: ParameterSet) -> list[float]:
     return out
 
 
+#: the dense-flow level is needed where the kinetic pressure reaches this fraction of p_0
+DENSE_FLOW_FRACTION = 1e-3
+
+
+def dense_flow_requirements(protocol: Protocol, params: ParameterSet) -> list[tuple[str, str]]:
+    """Stages fast enough that ``P_T = e_p rate^2`` reaches :data:`DENSE_FLOW_FRACTION`
+    of a sample's initial mean stress: ``(path, reason)`` (module docstring)."""
+    from gsh_lab.models.dense_flow import DENSE_FLOW_PARAMETERS, dense_flow_coefficients
+
+    needed = DENSE_FLOW_PARAMETERS + ("f0", "a_b")
+    if any(params.get(name) is None for name in needed):
+        return []
+    starts = []
+    for spec in protocol.samples:
+        try:
+            x0 = _initial_density(spec, params, "")
+        except InputError:
+            continue  # the sample's own checks report it
+        if params.rho_lp_ratio < x0 < 1.0:  # outside the window: build_scene reports it
+            starts.append((x0, sum(spec.stress) / 3.0))
+    moduli = _initial_moduli(protocol, params)
+    out = []
+    for stage in protocol.stages:
+        rate = _stage_shear_rate(stage, params, moduli)
+        if not rate:
+            continue
+        for x0, p0 in starts:
+            ratio = dense_flow_coefficients(x0, params.values)[0] * rate**2 / p0
+            if ratio >= DENSE_FLOW_FRACTION:
+                out.append((f"{stage.path}.control", f"{stage.path} ({stage.name}) shears at "
+                            f"about {rate:.3g} /s, where P_T = e_p rate^2 reaches {ratio:.2g} "
+                            f"of p0 (>= {DENSE_FLOW_FRACTION:g})"))
+                break
+    return out
+
+
 def level_requirements(protocol: Protocol, params: ParameterSet) -> list[tuple[str, str, bool]]:
     """Why a scene needs more than the hypoplastic level: ``(path, reason, hard)``.
 
@@ -158,6 +209,7 @@ def level_requirements(protocol: Protocol, params: ParameterSet) -> list[tuple[s
     out = []
     v_min = hypoplastic_min_rate(params)
     moduli = _initial_moduli(protocol, params)
+    devices: set[str] = set()
     for stage in protocol.stages:
         where = f"{stage.path} ({stage.name})"
         if not stage_is_driven(stage):
@@ -165,6 +217,10 @@ def level_requirements(protocol: Protocol, params: ParameterSet) -> list[tuple[s
                         "relaxes through T_g (creep)", True))
         if stage.T_a > 0.0:
             out.append((f"{stage.path}.T_a", f"{where} has an ambient temperature T_a", True))
+        if stage.device and stage.device not in devices:  # named once per kind of device
+            devices.add(stage.device)  # soft spring / step motor: the T_g they excite matters
+            out.append((f"{stage.path}.control", f"{where} has a loading device "
+                        f"({stage.device.replace('_', ' ')}): its T_g history matters", False))
         rate = _stage_shear_rate(stage, params, moduli)
         if rate is not None and rate < v_min:
             out.append((f"{stage.path}.control", f"{where} shears at about {rate:.3g} /s, below "
@@ -173,14 +229,35 @@ def level_requirements(protocol: Protocol, params: ParameterSet) -> list[tuple[s
         if sample.preparation == "at_rest" or sample.T_g0:
             what = "at rest" if sample.preparation == "at_rest" else "with its own T_g0"
             out.append((f"samples.{sample.name}", f"sample '{sample.name}' starts {what}", True))
+    out.extend((path, why, False) for path, why in dense_flow_requirements(protocol, params))
     return out
+
+
+def _summarise(reasons: list[str], keep: int = 3) -> str:
+    """Join reasons, listing at most ``keep`` of those that differ only in their stage
+    (e.g. the 40 pause stages of a step motor) and counting the rest."""
+    import re
+
+    groups: dict[str, list[str]] = {}
+    for r in reasons:
+        groups.setdefault(re.sub(r"stages\[\d+\] \([^)]*\) ", "", r), []).append(r)
+    out = []
+    for members in groups.values():
+        out.extend(members[:keep])
+        if len(members) > keep:
+            out.append(f"... and {len(members) - keep} more stage(s) alike")
+    return "; ".join(out)
 
 
 def choose_level(protocol: Protocol, params: ParameterSet) -> tuple[str, str]:
     """Apply the model-level rule (module docstring); returns ``(level, reason)``."""
+    dense = dense_flow_requirements(protocol, params)
+    if dense:
+        return "dense_flow", "kinetic pressure and viscous stress matter: " + "; ".join(
+            r for _, r in dense)
     needs = level_requirements(protocol, params)
     if needs:
-        return "relaxational", "T_g dynamics needed: " + "; ".join(r for _, r, _ in needs)
+        return "relaxational", "T_g dynamics needed: " + _summarise([r for _, r, _ in needs])
     return "hypoplastic", (
         "every stage is driven at hypoplastic rates, with no ambient temperature and no "
         "initial T_g: the rate-independent hypoplastic level covers it"
@@ -205,7 +282,7 @@ def _initial_density(spec: SampleSpec, params: ParameterSet, path: str) -> float
 
 def build_scene(
     protocol: Protocol,
-    parameter_set: str | None = None,
+    parameter_set: str | ParameterSet | None = None,
     overrides: dict[str, str] | None = None,
     level: str | None = None,
     method: str | None = None,
@@ -215,12 +292,17 @@ def build_scene(
 
     ``parameter_set``, ``overrides``, ``level``, ``method`` and ``rtol`` come
     from the command line and take precedence over the protocol.
+    ``parameter_set`` may also be an already loaded :class:`ParameterSet` (used
+    instead of the protocol's; its overrides still apply).
     """
     src = protocol.source
     try:
-        params = load_parameter_set(
-            parameter_set or protocol.material.parameter_set, protocol.material.base_dir
-        )
+        if isinstance(parameter_set, ParameterSet):  # pre-loaded (e.g. once per sweep worker)
+            params = parameter_set
+        else:
+            params = load_parameter_set(
+                parameter_set or protocol.material.parameter_set, protocol.material.base_dir
+            )
     except InputError as exc:
         if exc.source:
             raise
@@ -262,7 +344,9 @@ def build_scene(
     meth = method or protocol.solver.method
     if meth == "auto":
         meth, method_reason = DEFAULT_METHOD, (
-            f"default: {DEFAULT_METHOD} switches between Adams and BDF as stiffness requires"
+            f"default: {DEFAULT_METHOD} (LSODA's Adams/BDF switching, stepping in Fortran) on "
+            "stages of the axisymmetric fast path whose end is known in advance, LSODA's "
+            "stepping loop otherwise (per stage: 'method_used')"
         )
     elif meth not in METHODS:
         raise InputError(
@@ -333,6 +417,7 @@ def build_scene(
     scene = Scene(
         protocol, params, model, reason, meth, method_reason, rt, at, samples, protocol.stages
     )
+    scene.auto_method = (method or protocol.solver.method) == "auto"
     scene.warnings.extend(forced_warnings)
     scene.warnings.extend(_critical_state_warnings(scene))
     return scene

@@ -12,6 +12,19 @@ the same for every method.
 ``uses_jacobian`` says whether the method takes the analytic (complex-step)
 Jacobian; ``stiff`` whether it is meant for stiff problems.
 
+Grid methods
+------------
+An entry with ``grid=True`` has no step-by-step interface: ``odeint`` (the
+same ODEPACK LSODA, stepping in Fortran without a Python call per step)
+integrates over the stage's output grid in one call. The stage driver checks
+every event on that grid and, if one crosses (or the integration fails),
+re-integrates the stage with the stepping loop (``fallback``), which locates
+the event on the dense output. A grid method therefore needs the stage's end
+in advance (its ``duration``, or an ``until`` condition on a driven strain
+component or on time, whose crossing time is exact); without one the stage
+runs on the fallback method. Both cases are recorded per stage
+(``method_used``).
+
 Tolerances mean accuracy of the results
 ---------------------------------------
 The ``rtol``/``atol`` of a protocol are the accuracy asked of the *outputs*
@@ -36,8 +49,10 @@ class Method:
     description: str
     stiff: bool
     uses_jacobian: bool
-    factory: Callable
+    factory: Callable | None
     safety: float = 1.0  # integrator tolerance = safety * requested tolerance
+    grid: bool = False  # integrates over an output grid in one call (see "Grid methods")
+    fallback: str | None = None  # stepping method used where the grid method cannot be
 
 
 def _scipy(name: str):
@@ -56,6 +71,8 @@ def _scipy(name: str):
 METHODS: dict[str, Method] = {
     m.name: m
     for m in [
+        Method("odeint", "scipy odeint: ODEPACK LSODA stepping in Fortran over the output grid",
+               True, True, None, safety=0.1, grid=True, fallback="LSODA"),
         Method("LSODA", "scipy LSODA: Adams/BDF switching (ODEPACK)", True, True,
                _scipy("LSODA"), safety=0.1),
         Method("Radau", "scipy Radau IIA, order 5, implicit", True, True, _scipy("Radau"),
@@ -69,8 +86,10 @@ METHODS: dict[str, Method] = {
     ]
 }
 
-#: the method used when a protocol says ``method: auto``
-DEFAULT_METHOD = "LSODA"
+#: the method used when a protocol says ``method: auto``: the fastest that meets the
+#: requested tolerance on the shipped scenes (``docs/bench``); stages whose end is not
+#: known in advance run on its fallback, LSODA
+DEFAULT_METHOD = "odeint"
 
 
 def get_method(name: str) -> Method:

@@ -45,6 +45,7 @@ class Event:
     direction: int
     kind: str
     message: str
+    batch: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None  # (t (n,), y (m, n))
 
 
 @dataclass
@@ -71,22 +72,49 @@ class StageIntegration:
         t0, t1 = self.t_start, self.t_end
         if self.solution is None or t1 <= t0:
             return np.array([t0]), self.y_end[:, None].copy()
-        if log_from is not None and log_from < t1 - t0:
-            n = max(int(points or 2), 2)
-            t = np.concatenate([[t0], t0 + np.geomspace(log_from, t1 - t0, n - 1)])
-            t[-1] = t1
-        elif every is not None:
-            every = max(every, (t1 - t0) / MAX_OUTPUT_POINTS)  # never more points than the cap
-            t = np.arange(t0, t1, every)
-            if t1 - t[-1] > 1e-9 * every:
-                t = np.append(t, t1)
-            else:
-                t[-1] = t1
-        else:
-            t = np.linspace(t0, t1, max(int(points or 2), 2))
+        t = output_times(t0, t1, points, every, log_from)
         y = np.atleast_2d(self.solution(t))
         y[:, -1] = self.y_end
         return t, y
+
+
+def output_times(t0: float, t1: float, points: int | None = None, every: float | None = None,
+                 log_from: float | None = None) -> np.ndarray:
+    """The output grid of a stage on ``[t0, t1]`` (see :meth:`StageIntegration.sample`)."""
+    if log_from is not None and log_from < t1 - t0:
+        n = max(int(points or 2), 2)
+        t = np.concatenate([[t0], t0 + np.geomspace(log_from, t1 - t0, n - 1)])
+        t[-1] = t1
+    elif every is not None:
+        every = max(every, (t1 - t0) / MAX_OUTPUT_POINTS)  # never more points than the cap
+        t = np.arange(t0, t1, every)
+        if t1 - t[-1] > 1e-9 * every:
+            t = np.append(t, t1)
+        else:
+            t[-1] = t1
+    else:
+        t = np.linspace(t0, t1, max(int(points or 2), 2))
+    return t
+
+
+class GridSolution:
+    """States on a grid (a grid method's output): exact at the grid times, a cubic spline
+    in between (only used if someone asks for times off the grid)."""
+
+    def __init__(self, t, y):
+        self.t = np.asarray(t, dtype=float)
+        self.y = np.asarray(y, dtype=float)  # (n_state, n_t)
+        self._spline = None
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        if t.shape == self.t.shape and np.array_equal(t, self.t):
+            return self.y.copy()
+        if self._spline is None:
+            from scipy.interpolate import CubicSpline
+
+            self._spline = CubicSpline(self.t, self.y, axis=1)
+        return self._spline(t)
 
 
 def _crossed(direction: int, g_old: float, g_new: float) -> bool:
@@ -95,6 +123,16 @@ def _crossed(direction: int, g_old: float, g_new: float) -> bool:
     if direction > 0:
         return g_old < 0.0 and g_new >= 0.0
     return (g_old < 0.0 <= g_new) or (g_old > 0.0 >= g_new)
+
+
+def _crossed_on_grid(direction: int, g: np.ndarray) -> bool:
+    """Vectorised :func:`_crossed` between consecutive grid values."""
+    a, b = g[:-1], g[1:]
+    if direction < 0:
+        return bool(np.any((a > 0.0) & (b <= 0.0)))
+    if direction > 0:
+        return bool(np.any((a < 0.0) & (b >= 0.0)))
+    return bool(np.any(((a < 0.0) & (b >= 0.0)) | ((a > 0.0) & (b <= 0.0))))
 
 
 def _locate(function, dense, t_old, t_new, g_new, brentq):
@@ -135,12 +173,116 @@ def integrate_stage(
     max_steps: int = 200_000,
     residual_limit: float = 1e-3,
     stop_message: str | None = None,
+    planned: tuple[float, str | None, str] | None = None,
+    output: tuple | None = None,
 ) -> StageIntegration:
     """Integrate ``system.rhs`` from ``t0`` to ``t_bound`` or the first event.
 
     ``rtol``/``atol`` are the accuracy asked of the results; the integrator
     runs at the method's ``safety`` times them (see :mod:`gsh_lab.solver.methods`).
+
+    ``planned = (t_end, event_name, message)`` is the stage end known in advance
+    (``t_end <= t_bound``; ``event_name`` the ``until`` event that fires exactly
+    there, or None for a duration) and ``output = (points, every, log_from)`` the
+    output specification: a grid method integrates over that output grid. Without
+    ``planned`` a grid method runs on its fallback stepping method.
     """
+    m = get_method(method)
+    if m.grid:
+        if planned is None:
+            integ = integrate_stage(system, y0, t0, t_bound, m.fallback, rtol, atol, events,
+                                    max_steps, residual_limit, stop_message)
+            integ.stats["method_used"] = (f"{m.fallback} (fallback of {m.name}: the stage's "
+                                          "end is not known in advance)")
+            return integ
+        return _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps,
+                                  residual_limit, planned, output or (None, None, None))
+    integ = _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_steps,
+                                residual_limit, stop_message)
+    integ.stats.setdefault("method_used", m.name)
+    return integ
+
+
+def _event_values(ev: Event, t, Y) -> np.ndarray:
+    if ev.batch is not None:
+        return np.asarray(ev.batch(t, Y), dtype=float)
+    return np.array([ev.function(t[i], Y[:, i]) for i in range(len(t))])
+
+
+def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residual_limit,
+                       planned, output) -> StageIntegration:
+    """One ``odeint`` call over the output grid; events checked on the grid; on any crossing
+    or failure the stage is re-integrated with the fallback stepping method."""
+    import warnings
+
+    from scipy.integrate import odeint
+
+    y0 = np.asarray(y0, dtype=float)
+    t_end, planned_event, planned_message = planned
+    start = _time.perf_counter()
+
+    def fallback(why: str) -> StageIntegration:
+        integ = _integrate_stepping(system, y0, t0, t_end, get_method(m.fallback), rtol, atol,
+                                    events, max_steps, residual_limit, planned_message)
+        if integ.status == COMPLETED and integ.event is None and planned_event is not None:
+            integ.event = planned_event  # ended at the planned crossing (exact in time)
+        integ.stats["method_used"] = f"{m.fallback} (fallback of {m.name}: {why})"
+        integ.stats["grid_nfev"] = grid_nfev[0]  # spent by the abandoned grid attempt
+        integ.wall_time = _time.perf_counter() - start
+        return integ
+
+    grid_nfev = [0]
+
+    if any(already_met(ev, ev.function(t0, y0)) for ev in events):
+        return fallback("an event holds at the stage start")
+    t = output_times(t0, t_end, *output)
+    fun = getattr(system, "rhs_grid", None) or getattr(system, "rhs_list", system.rhs)
+    jac = getattr(system, "jacobian_list", system.jacobian)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        Y, info = odeint(fun, y0, t, Dfun=jac, tfirst=True, rtol=m.safety * rtol,
+                         atol=m.safety * np.asarray(atol), full_output=True,
+                         mxstep=max(int(max_steps) // max(len(t) - 1, 1), 10))
+    # on failure the counters of the later output rows are not defined: use the system's own
+    grid_nfev[0] = int(getattr(system, "grid_calls", -1))
+    if info["message"] != "Integration successful.":
+        return fallback(f"odeint stopped: {info['message'].strip()}")
+    if not np.all(np.isfinite(Y)):
+        return fallback("odeint left the physical domain (a breakdown on the way)")
+    if int(info["nst"][-1]) > max_steps:
+        return fallback(f"the step cap of {max_steps} steps was exceeded")
+    grid_nfev[0] = int(info["nfe"][-1])
+    Y = Y.T  # (n_state, n_t)
+    watched = [ev for ev in events if ev.name != planned_event]
+    for ev in watched:
+        g = _event_values(ev, t, Y)
+        if not np.all(np.isfinite(g)):
+            return fallback(f"event {ev.name} not finite on the grid")
+        if _crossed_on_grid(ev.direction, g):
+            return fallback(f"event {ev.name} crossed between output points")
+    if hasattr(system, "batch_residual"):
+        res = system.batch_residual(t, Y)
+    else:
+        res = np.array([system.residual(t[i], Y[:, i]) for i in range(len(t))])
+    max_res = float(np.max(res))
+    if max_res > residual_limit or not np.isfinite(max_res):
+        return fallback("stress target lost on the grid")
+    if not getattr(system, "rates_ok", lambda t_, y_: True)(t_end, Y[:, -1]):
+        return fallback("no rates hold the stress targets at the end")
+    return StageIntegration(
+        status=COMPLETED, message=planned_message, event=planned_event, t_start=t0,
+        t_end=float(t[-1]), y_end=Y[:, -1].copy(), solution=GridSolution(t, Y),
+        n_steps=int(info["nst"][-1]), nfev=int(info["nfe"][-1]), njev=int(info["nje"][-1]),
+        nlu=0, wall_time=_time.perf_counter() - start, max_residual=max_res,
+        stats={"newton_failures": getattr(system, "newton_failures", 0),
+               "newton_iterations": getattr(system, "newton_iterations", 0),
+               "method_used": m.name},
+    )
+
+
+def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_steps,
+                        residual_limit, stop_message) -> StageIntegration:
+    """Our stepping loop over a scipy ``OdeSolver`` (events on the dense output)."""
     from scipy.integrate import OdeSolution
     from scipy.optimize import brentq
 
@@ -153,7 +295,6 @@ def integrate_stage(
             msg = ev.message if ev.kind == "breakdown" else f"{ev.message} (already at stage start)"
             return StageIntegration(status, msg, ev.name, t0, t0, y0.copy(), None)
 
-    m = get_method(method)
     jac = system.jacobian if m.uses_jacobian else None
     solver = m.factory(system.rhs, t0, y0, t_bound, m.safety * rtol, m.safety * np.asarray(atol),
                        jac)

@@ -1,0 +1,324 @@
+"""Axisymmetric fast path of the hypoplastic level: closed-form rates, symbolic Jacobian.
+
+When it applies
+---------------
+A stage on the hypoplastic level (without the ``alpha1_stress_term`` option)
+whose axial component ``zz`` is strain-rate driven and whose two radial
+components hold the *same* stress target (held or ramped alike, no drift
+correction), starting from an axisymmetric state. That is the drained
+triaxial test and its stress-ramped variants -- the scene a sweep runs a
+thousand times. :func:`reduce_system` decides; every other stage uses the
+general :class:`~gsh_lab.models.element.ElementSystem`.
+
+What is different
+-----------------
+* The state is reduced to ``y = (eps_a, eps_r, u_a, u_r)`` (tension-positive);
+  :meth:`AxisymmetricSystem.expand` restores the six components
+  ``(eps_xx, eps_yy, eps_zz, u_xx, u_yy, u_zz)`` of the general path.
+* With ``delta = v_a - v_r`` and ``s = sign(delta)`` the shear rate
+  ``v_s = sqrt(2/3) s delta`` is linear, so the held radial stress rate is an
+  affine equation in ``delta`` [2c-7, 2c-8, 2c-2]: the unknown rate is
+  explicit (no Newton iteration). The branch ``s`` is the one whose solution
+  has the assumed sign; if neither has (or the state is outside the density
+  window or the elastic domain), that evaluation is delegated to the general
+  system, so such states behave exactly as on the general path (e.g. "no
+  strain rates satisfy the held stresses").
+* Right-hand side, Jacobian and control determinant are straight-line code
+  generated with sympy by ``tools/generate_axisymmetric.py`` into
+  :mod:`gsh_lab.models._axisymmetric_generated`: the Jacobian is exact
+  (symbolic), not a complex-step derivative.
+
+Control determinant
+-------------------
+At an axisymmetric state ``d sdot_xx/d v_xx = d sdot_yy/d v_yy`` and
+``d sdot_xx/d v_yy = d sdot_yy/d v_xx``, so the general 2 x 2 determinant
+factorises into the symmetric mode ``-P1`` (``P1 = d sdot_r/d delta``) and the
+antisymmetric mode ``diag (1 - alpha) = -2 (1 - alpha)^2 A sqrt(Delta)``,
+which never vanishes. The product is what the general path reports.
+
+The same equations, the same events and the same outputs as the general path:
+``tests/test_axisymmetric.py`` compares right-hand side, Jacobian (against
+central differences and the complex-step one of the general path), control
+determinant and whole stage results.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gsh_lab.models._axisymmetric_generated import build
+from gsh_lab.models.element import STRAIN_RATE, STRESS, ElementSystem
+
+#: relative asymmetry of the state above which the fast path is not used
+SYMMETRY_TOLERANCE = 1e-10
+
+_NAN4 = [math.nan] * 4
+_SQRT15 = math.sqrt(1.5)
+
+
+def reduce_system(system: ElementSystem, y) -> AxisymmetricSystem | None:
+    """The fast system equivalent to ``system`` at state ``y``, or None if it does not apply."""
+    from gsh_lab.models.hypoplastic import HypoplasticKernel
+
+    k = system.kernel
+    if type(k) is not HypoplasticKernel or k.alpha1_term or system.kappa != 0.0:
+        return None
+    dx, dy, dz = system.drives
+    if dz.kind != STRAIN_RATE or dx.kind != STRESS or dy.kind != STRESS:
+        return None
+    if dx.weights is not None or dy.weights is not None:
+        return None
+    if dx.rate != dy.rate or dx.target != dy.target:
+        return None
+    y = [float(a) for a in y]
+    scale = max(abs(a) for a in y[:6]) or 1.0
+    tol = SYMMETRY_TOLERANCE * scale
+    if abs(y[0] - y[1]) > tol or abs(y[3] - y[4]) > tol:
+        return None
+    return AxisymmetricSystem(system)
+
+
+class AxisymmetricSystem:
+    """Reduced right-hand side, Jacobian and diagnostics (same contract as ElementSystem)."""
+
+    jacobian_kind = "symbolic (generated with sympy), axisymmetric closed-form rates"
+
+    def __init__(self, general: ElementSystem):
+        k = general.kernel
+        self.general = general
+        self.kernel = k
+        self.Ta2 = general.Ta2
+        self.t_start = general.t_start
+        self.S = general.S
+        drive = general.drives[0]
+        self.radial_target = drive.target
+        self.radial_rate = drive.rate  # compression-positive stress rate [Pa/s]
+        v_a = -general.drives[2].rate  # tension-positive axial strain rate
+        consts = (k.x0, k.B0, k.xb, k.nB, k.inv_BA, k.ab0, k.a_alpha, k.a10, k.a_alpha1, k.lf0,
+                  k.k_lf, k.inv_ratio, v_a, self.radial_rate)
+        f = build(*consts)
+        fb = build(*consts, _exp=np.exp, _sqrt=np.sqrt)
+        self._rhs = {-1: f["rhs_neg"], 1: f["rhs_pos"]}
+        self._jac = {-1: f["jac_neg"], 1: f["jac_pos"]}
+        self._det = {-1: f["det_neg"], 1: f["det_pos"]}
+        self._stress = f["stress"]
+        self._batch = fb
+        self._stress_cache = [None, None]
+        self.branch = 1 if v_a > 0.0 else -1  # axial compression: v_a - v_r < 0
+        self.x0, self.xb, self.conv = k.x0, k.xb, k.convexity
+        self.x_lp = (9.0 * k.xb + 11.0) / 20.0  # rho_lp / rho_cp, as in principal.common_events
+        self.ab0, self.a_alpha = k.ab0, k.a_alpha
+        self.newton_failures = 0
+        self.newton_iterations = 0  # no Newton iteration on this path
+        self.grid_calls = 0  # right-hand sides evaluated by a grid method (rhs_grid)
+        self.converged = True
+
+    # -- state mapping ---------------------------------------------------
+    @staticmethod
+    def reduce(y6) -> np.ndarray:
+        y6 = np.asarray(y6, dtype=float)
+        return np.array([y6[2], 0.5 * (y6[0] + y6[1]), y6[5], 0.5 * (y6[3] + y6[4])])
+
+    @staticmethod
+    def expand(y4):
+        """Reduced states (4,) or (4, n) -> the general path's six components."""
+        y4 = np.asarray(y4, dtype=float)
+        return y4[[1, 1, 0, 3, 3, 2]]
+
+    # -- rates -----------------------------------------------------------
+    # Outside the density window or the elastic domain the generated code raises
+    # (math.sqrt of a negative Delta) or turns complex (a negative base to a real power,
+    # which then fails the sign comparison): both mean "no valid rates here".
+    _INVALID = (ZeroDivisionError, OverflowError, ValueError, TypeError)
+
+    def _solve(self, y):
+        """``(ydot, delta, branch)`` or None if no branch is consistent (or outside)."""
+        ea, er, ua, ur = y
+        s = self.branch
+        try:
+            f, delta = self._rhs[s](ea, er, ua, ur)
+            if s * delta >= 0.0:
+                return f, delta, s
+            f, delta = self._rhs[-s](ea, er, ua, ur)
+            if -s * delta >= 0.0:
+                return f, delta, -s
+        except self._INVALID:
+            pass
+        return None
+
+    def rhs(self, t, y):
+        """``dy/dt`` of the reduced state (NaN where no rate holds the radial stress)."""
+        return np.array(self.rhs_list(t, y))
+
+    def rhs_list(self, t, y):
+        """As :meth:`rhs`, returning a list (for ``odeint``, which converts it itself)."""
+        y = y.tolist() if isinstance(y, np.ndarray) else list(y)
+        sol = self._solve(y)
+        if sol is None:  # no closed-form rate: the general path decides (Newton, floors)
+            d = self.general.rhs(t, self.expand(y))
+            return [d[2], 0.5 * (d[0] + d[1]), d[5], 0.5 * (d[3] + d[4])]
+        self.branch = sol[2]
+        return sol[0]
+
+    def rhs_grid(self, t, y):
+        """:meth:`rhs_list` for a grid method, NaN outside the physical domain (Delta <= 0,
+        beyond the yield surface, density outside (rho_lp, rho_cp)): a grid method that
+        integrated past a breakdown would otherwise carry on through meaningless states
+        until the end of its grid; with NaN it gives up at once and the stage driver
+        re-integrates with the stepping loop, which locates the breakdown."""
+        self.grid_calls += 1
+        ea, er, ua, ur = y.tolist()
+        D = -(ua + 2.0 * ur)
+        x = self.x0 * math.exp(-(ea + 2.0 * er))
+        if (D <= 0.0 or D * self.conv < _SQRT15 * abs(0.6666666666666666 * (ua - ur))
+                or not self.x_lp < x < 1.0):
+            return _NAN4
+        return self.rhs_list(t, y)
+
+    def jacobian(self, t, y):
+        """Exact (symbolic) Jacobian of :meth:`rhs` on the current branch."""
+        return np.array(self.jacobian_list(t, y))
+
+    def jacobian_list(self, t, y):
+        y = y.tolist() if isinstance(y, np.ndarray) else list(y)
+        try:
+            return self._jac[self.branch](*y)
+        except self._INVALID:
+            return [_NAN4] * 4
+
+    def strain_rates(self, y):
+        """Principal strain rates (tension-positive, xx, yy, zz) at the reduced state."""
+        sol = self._solve(list(map(float, y)))
+        if sol is None:
+            return None
+        v_a = sol[0][0]
+        return [v_a - sol[1], v_a - sol[1], v_a]
+
+    def rates_ok(self, t, y) -> bool:
+        if self._solve(list(map(float, y))) is not None:
+            return True
+        return self.general.rates_ok(t, self.expand(y))
+
+    # -- diagnostics -----------------------------------------------------
+    def target(self, t):
+        return self.radial_target + self.radial_rate * (t - self.t_start)
+
+    def residual(self, t, y):
+        """Relative deviation of the radial stress from its target (as ElementSystem's)."""
+        sa, sr = self._stress(*map(float, y))
+        tgt = self.target(t)
+        return abs(sr - tgt) / max(abs(tgt), abs(sa), abs(sr), 1.0)
+
+    def control_determinant(self, t, y):
+        sol = self._solve(list(map(float, y)))
+        s = self.branch if sol is None else sol[2]
+        return self._det[s](*map(float, y))
+
+    # -- vectorised versions over a grid of states (4, n), for grid-stepping methods --
+    def batch_residual(self, t, Y):
+        sa, sr = self._batch_stress(Y)
+        tgt = self.target(np.asarray(t))
+        return np.abs(sr - tgt) / np.maximum(np.maximum(np.abs(tgt), np.abs(sa)),
+                                             np.maximum(np.abs(sr), 1.0))
+
+    def batch_control_determinant(self, t, Y):
+        """Control determinant on the consistent branch of each state (NaN if none)."""
+        b = self._batch
+        with np.errstate(all="ignore"):
+            delta, det = b["delta_det_neg"](*Y)
+            pos = ~(delta <= 0.0)
+            if pos.any():
+                d_pos, det_pos = b["delta_det_pos"](*Y[:, pos])
+                det = det.copy()
+                det[pos] = np.where(d_pos >= 0.0, det_pos, np.nan)
+        return det
+
+    def _batch_stress(self, Y):
+        cache = self._stress_cache
+        if cache[0] is not Y:
+            with np.errstate(all="ignore"):
+                cache[:] = [Y, self._batch["stress"](*Y)]
+        return cache[1]
+
+    def batch_breakdown(self, Y) -> dict[str, np.ndarray]:
+        """The hypoplastic level's breakdown functions (same names and values) on states (4, n)."""
+        ea, er, ua, ur = Y
+        with np.errstate(all="ignore"):
+            x = self.x0 * np.exp(-(ea + 2.0 * er))
+            r = np.maximum(1.0 - x, 1e-300)
+            D = -(ua + 2.0 * ur)
+            da = (2.0 / 3.0) * (ua - ur)
+            us = np.sqrt(1.5) * np.abs(da)
+            sa, sr = self._batch_stress(Y)
+            x_lp = (9.0 * self.xb + 11.0) / 20.0
+            return {
+                "alpha_reached_1": 1.0 - self.ab0 * r**self.a_alpha,
+                "density_below_rho_lp": x / x_lp - 1.0,
+                "density_at_rho_cp": 1.0 - x,
+                "Delta_vanished": D,
+                "tension": np.minimum(sa, sr),
+                "yield_surface": D * self.conv - us,
+            }
+
+    def batch_rates(self, Y):
+        """Tension-positive ``(v_r, v_a)`` at states (4, n) on each state's consistent branch."""
+        b = self._batch
+        with np.errstate(all="ignore"):
+            _, delta = b["rhs_neg"](*Y)
+            pos = ~(delta <= 0.0)
+            if pos.any():
+                delta = np.array(delta, dtype=float)
+                _, d_pos = b["rhs_pos"](*Y[:, pos])
+                delta[pos] = np.where(d_pos >= 0.0, d_pos, np.nan)
+        v_a = -self.general.drives[2].rate
+        return v_a - delta, np.full_like(delta, v_a)
+
+    def collect_batch(self, params, t, Y6) -> dict[str, np.ndarray]:
+        """Every output of :func:`gsh_lab.lab._collect` at states (6, n), vectorised
+        (compression-positive, SI; ``tests/test_axisymmetric.py`` checks it against the
+        general path point by point)."""
+        t = np.asarray(t, dtype=float)
+        Y = np.array([Y6[2], 0.5 * (Y6[0] + Y6[1]), Y6[5], 0.5 * (Y6[3] + Y6[4])])
+        ea, er, ua, ur = Y
+        k = self.kernel
+        sa, sr = self._batch["stress"](*Y)
+        v_r, v_a = self.batch_rates(Y)
+        with np.errstate(all="ignore"):
+            x = k.x0 * np.exp(-(ea + 2.0 * er))
+            r = 1.0 - x
+            D = -(ua + 2.0 * ur)
+            u_s = np.sqrt(1.5) * np.abs((2.0 / 3.0) * (ua - ur))
+            vs = np.sqrt(2.0 / 3.0) * np.abs(v_a - v_r)
+            p = (sa + 2.0 * sr) / 3.0
+            q = sa - sr
+            e_a, e_r = 0.0 - ea, 0.0 - er  # compression-positive (no negative zeros)
+            out = {
+                "time": t,
+                "eps_xx": e_r, "eps_yy": e_r.copy(), "eps_zz": e_a,
+                "eps_a": e_a.copy(), "eps_r": e_r.copy(), "eps_v": e_a + 2.0 * e_r,
+                "eps_q": 2.0 / 3.0 * (e_a - e_r), "eps_a_engineering": -np.expm1(-e_a),
+                "sigma_xx": sr, "sigma_yy": sr.copy(), "sigma_zz": sa, "sigma_a": sa.copy(),
+                "sigma_r": sr.copy(), "p": p, "q": q,
+                "sigma_s": np.sqrt(2.0 * (sr - p) ** 2 + (sa - p) ** 2),
+                "stress_ratio": q / p, "q_over_sigma_r": q / sr,
+                "void_ratio": params.void_ratio(x),
+                "eps_device": e_a.copy(),  # no spring on this path: the device is the sample
+                "T_g": r**k.k_f * vs,
+                "alpha": k.ab0 * r**k.a_alpha,
+                "density_ratio": x,
+                "Delta": D,
+                "u_s": u_s,
+                "convexity_margin": 1.0 - u_s / (D * k.convexity),
+            }
+        eye = np.eye(3)
+
+        def diag(a, b):  # (n, 3, 3) with a on xx, yy and b on zz
+            return np.stack([a, a, b], axis=1)[:, :, None] * eye
+
+        out["strain"] = diag(e_r, e_a)
+        out["stress"] = diag(sr, sa)
+        out["elastic_strain"] = diag(0.0 - ur, 0.0 - ua)
+        out["strain_rate"] = diag(0.0 - v_r, 0.0 - v_a)
+        return out

@@ -1,0 +1,689 @@
+"""The full-tensor element: GSH for a uniform sample whose principal axes may rotate.
+
+The principal-axes kernels (:mod:`~gsh_lab.models.hypoplastic`,
+:mod:`~gsh_lab.models.relaxational`) integrate three strain and three elastic
+strain components in fixed axes. Simple shear rotates the principal axes, so
+this module integrates the full symmetric tensors: six components of the total
+strain ``eps_ij`` (the time integral of ``v_ij``) and six of the elastic strain
+``u_ij``, plus ``T_g`` on the relaxational level. The physics, the parameters
+and the model options are those of the principal-axes level the scene chose;
+a :class:`TensorKernel` wraps that level's kernel and reads its constants.
+
+Equations (tension-positive ``v_ij``, ``u_ij``; compression-positive stress)
+-----------------------------------------------------------------------------
+* [2c-7]  ``dDelta/dt = -(1-alpha) v_ll + alpha1 u*_ij v*_ij - lambda1 T_g Delta``
+* [2c-8]  ``du*_ij/dt = (1-alpha) v*_ij - lambda T_g u*_ij``
+* [Tg2]   relaxational level: ``dT_g/dt = -R_T (T_g^2 - T_c^2 - T_a^2)`` exactly as
+  in :mod:`~gsh_lab.models.relaxational`; hypoplastic level: ``T_g = f |v_s|``
+* [2b-2a, 2c-2a]  ``sigma_ij = (1-alpha) pi_ij [- alpha1 u*_ij P_Delta]``
+* mass    ``rho = rho_0 exp(-eps_ll)``
+
+with ``v_s = sqrt(v*_ij v*_ij)`` and ``u_s = sqrt(u*_ij u*_ij)`` summed over all
+nine components (each off-diagonal component counts twice).
+
+**Objective derivative dropped (a stated choice).** ``d/dt`` above is the plain
+time derivative, and ``v_ij`` is the symmetric part of the velocity gradient;
+the rotation (spin) terms of the objective derivative of ``u_ij`` are left out,
+as the paper does under [2c-6a]: "the change in the elastic one ``u_ij`` remains
+small, rendering the additional terms irrelevant". In simple shear the spin is
+``v_xy`` itself, so the neglected terms are of order ``u v_xy``, i.e. relative
+order ``u ~ 1e-3`` of the retained ones. The total strain ``eps_ij`` is the
+integral of ``v_ij`` (no rotation either); for simple shear this is exact for
+the shear component (``gamma_xy = 2 eps_xy`` is the displacement over the
+height) and for the volume (``eps_ll = ln(rho_0/rho)``).
+
+State vector (Voigt order ``xx, yy, zz, yz, xz, xy``; tensor components, not
+engineering shears): ``eps_xx .. eps_xy`` (6), ``u_xx .. u_xy`` (6), ``[T_g]``.
+
+Controls
+--------
+Every component is strain-rate or stress controlled (:class:`TensorElementSystem`,
+the tensor counterpart of :class:`gsh_lab.models.element.ElementSystem`, solved by
+Newton's method on the analytic ``d sigmadot/d v`` in the same way). Simple shear
+(:func:`tensor_drives`) drives ``eps_xy`` at half the engineering shear rate
+``dgamma_xy/dt`` the protocol gives, keeps ``eps_xx``, ``eps_zz``, ``eps_yz``,
+``eps_xz`` at rate 0, and holds either ``sigma_yy`` (the normal stress) or the
+height (``eps_yy`` rate 0).
+
+:func:`run_sample_tensor` runs a sample through all its stages on this element;
+:func:`gsh_lab.lab.run_sample` dispatches to it when :func:`uses_tensor_element`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gsh_lab.errors import InputError
+from gsh_lab.models.base import BreakdownEvent
+from gsh_lab.models.element import STRAIN_RATE, STRESS, Drive, to_user
+from gsh_lab.models.principal import D_MIN, density_and_stiffness
+
+#: Voigt order of the six independent components
+COMPONENTS = ("xx", "yy", "zz", "yz", "xz", "xy")
+#: multiplicity of each Voigt component in a double contraction a_ij b_ij
+MULT = (1.0, 1.0, 1.0, 2.0, 2.0, 2.0)
+_DIAG = (1.0, 1.0, 1.0, 0.0, 0.0, 0.0)
+#: (i, j) index of each Voigt component
+_IJ = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
+#: output variables only the tensor element computes (a scene asking for them runs on it)
+TENSOR_VARIABLES = frozenset(
+    {"eps_xy", "gamma_xy", "sigma_xy", "tau_over_sigma_n", "principal_stress_angle"}
+)
+
+_NEWTON_MAXITER = 40
+_COMPLEX_STEP = 1e-30
+_T_FLOOR = 1e-300
+_T_REG = 1e-3
+
+
+def to_matrix(voigt):
+    """Six Voigt components -> symmetric 3 x 3 numpy array."""
+    a = np.empty((3, 3), dtype=np.result_type(*[np.asarray(c) for c in voigt]))
+    for k, (i, j) in enumerate(_IJ):
+        a[i, j] = a[j, i] = voigt[k]
+    return a
+
+
+def to_voigt(m):
+    """Symmetric 3 x 3 array -> its six Voigt components (a list)."""
+    return [m[i][j] for i, j in _IJ]
+
+
+class TensorKernel:
+    """Hot path of the tensor element: the equations of the wrapped principal-axes kernel
+    for symmetric tensors. Plain float arithmetic, complex-safe.
+
+    ``base`` is a :class:`~gsh_lab.models.hypoplastic.HypoplasticKernel` or a
+    :class:`~gsh_lab.models.relaxational.RelaxationalKernel`; its constants
+    (resolved from the parameter set and the level's options) are used as they are.
+    """
+
+    def __init__(self, base):
+        from gsh_lab.models.hypoplastic import HypoplasticKernel
+        from gsh_lab.models.relaxational import RelaxationalKernel
+
+        if type(base) not in (HypoplasticKernel, RelaxationalKernel):  # exact: no subclasses
+            raise InputError(
+                f"the full-tensor element (simple shear) covers the hypoplastic and the "
+                f"relaxational level, not the kernel {type(base).__name__}; choose one of "
+                "those with model.level", path="model.level")
+        self.base = base
+        self.relaxational = type(base) is RelaxationalKernel
+        self.n_state = 13 if self.relaxational else 12
+
+    # -- state-only part -------------------------------------------------
+    def prepare(self, y, Ta2=0.0):
+        k = self.base
+        x, r, B, dlnB, A = density_and_stiffness(
+            k.x0, y[0] + y[1] + y[2], k.xb, k.nB, k.B0, k.inv_BA
+        )
+        D = -(y[6] + y[7] + y[8])
+        if D.real < D_MIN:
+            D = D_MIN
+        m = D / 3.0
+        d = [y[6] + m, y[7] + m, y[8] + m, y[9], y[10], y[11]]  # u*_ij
+        us2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + 2.0 * (
+            d[3] * d[3] + d[4] * d[4] + d[5] * d[5])
+        ab = k.ab0 * r**k.a_alpha
+        a1b = k.a10 * r**k.a_alpha1
+        if self.relaxational:
+            T = y[12]
+            Tf = T if T.real > _T_FLOOR else _T_FLOOR
+            if k.Talpha:
+                sat = Tf / (k.Talpha + Tf)  # [2c-3]
+                dsat = k.Talpha / (k.Talpha + Tf) ** 2
+            else:
+                sat, dsat = 1.0, 0.0
+        else:
+            T, sat, dsat = 0.0, 1.0, 0.0
+        alpha, alpha1 = ab * sat, a1b * sat
+        dalpha_dx = -k.a_alpha * alpha / r
+        dalpha1_dx = -k.a_alpha1 * alpha1 / r
+        oma = 1.0 - alpha
+        # stress [2b-2a, 2b-2b, 2c-2a] and the coefficients of its time derivative
+        sq = D**0.5
+        PD = sq * (B * D + A * us2 / (2.0 * D))
+        tAs = 2.0 * A * sq
+        dPD_dD = 1.5 * B * sq - A * us2 / (4.0 * D * sq)
+        Aq = A / sq
+        phi = [PD * _DIAG[a] - tAs * d[a] for a in range(6)]
+        cxf = oma * dlnB - dalpha_dx
+        sigma = [oma * p for p in phi]
+        cD = [oma * (dPD_dD * _DIAG[a] - Aq * d[a]) for a in range(6)]
+        wt = [oma * _DIAG[a] for a in range(6)]
+        diag = -oma * tAs
+        cx = [p * cxf for p in phi]
+        if k.alpha1_term:
+            g = PD * (dalpha1_dx + alpha1 * dlnB)
+            for a in range(6):
+                sigma[a] -= alpha1 * d[a] * PD
+                cD[a] -= alpha1 * d[a] * dPD_dD
+                wt[a] -= alpha1 * d[a]
+                cx[a] -= d[a] * g
+            diag -= alpha1 * PD
+        if self.relaxational:
+            dalpha_dT = ab * dsat
+            cT = [-dalpha_dT * p for p in phi]
+            if k.alpha1_term:
+                g = a1b * dsat * PD
+                cT = [cT[a] - g * d[a] for a in range(6)]
+            lam = k.L0 * r**k.k_l
+            Rr = k.RT0 * r**k.k_R / x
+            RrF = Rr * k.F0 * r**k.k_f2
+            Tdot0 = -Rr * (T * T + k.g01 * T)
+            if Ta2:
+                Treg = _T_REG * Ta2**0.5
+                Tdot0 += Rr * Ta2 * (1.0 + k.g01 / (Tf if Tf.real > Treg else Treg))
+            rates = (lam * T, lam * T * k.inv_ratio, cT, Tdot0, RrF)
+        else:
+            lf = k.lf0 * r**k.k_lf
+            rates = (lf, lf * k.inv_ratio)
+        return (x, r, oma, alpha, alpha1, D, d, us2, Aq, sigma, cD, wt, diag, cx, rates, T)
+
+    def stress(self, c):
+        """Compression-positive total stress, six Voigt components [Pa]."""
+        return c[9]
+
+    # -- rate-dependent part ---------------------------------------------
+    def evaluate(self, c, v, need_J=True):
+        """``(ydot, sdot, J)`` for the tension-positive rates ``v`` (six Voigt components);
+        ``J[a][b] = d sdot_a / d v_b`` (analytic) if ``need_J``."""
+        x, _r, oma, _alpha, alpha1, D, d, us2, Aq, _s, cD, wt, diag, cx, rates, _T = c
+        vll = v[0] + v[1] + v[2]
+        t3 = vll / 3.0
+        w = [v[0] - t3, v[1] - t3, v[2] - t3, v[3], v[4], v[5]]  # v*_ij
+        vs2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + 2.0 * (
+            w[3] * w[3] + w[4] * w[4] + w[5] * w[5])
+        vs = vs2**0.5
+        if self.relaxational:
+            lamT, lam1T, cT, Tdot0, RrF = rates
+        else:
+            lamT, lam1T = rates[0] * vs, rates[1] * vs  # T_g = f |v_s| [TgVs]
+        ud = sum(MULT[a] * d[a] * w[a] for a in range(6))
+        Ddot = -oma * vll + alpha1 * ud - lam1T * D  # [2c-7]
+        dd = [oma * w[a] - lamT * d[a] for a in range(6)]  # [2c-8]
+        D3 = Ddot / 3.0
+        xdot = -x * vll
+        ydot = list(v[:6]) + [dd[a] - D3 * _DIAG[a] for a in range(6)]
+        S = Aq * sum(MULT[a] * d[a] * dd[a] for a in range(6))
+        sdot = [cD[a] * Ddot + wt[a] * S + diag * dd[a] + cx[a] * xdot for a in range(6)]
+        if self.relaxational:
+            Tdot = Tdot0 + RrF * (vs2 + self.base.z * vll * vll)  # [Tg2]
+            ydot.append(Tdot)
+            sdot = [sdot[a] + cT[a] * Tdot for a in range(6)]
+        if not need_J:
+            return ydot, sdot, None
+        # derivatives with respect to the Voigt rate components v_b (d vs/d v_b = m_b w_b/vs)
+        if self.relaxational:
+            g = [0.0] * 6
+            lf = l1f = 0.0
+            eT = [2.0 * RrF * (MULT[b] * w[b] + self.base.z * vll * _DIAG[b]) for b in range(6)]
+        else:
+            lf, l1f = rates
+            g = [MULT[b] * w[b] / vs for b in range(6)] if vs.real > 0.0 else [0.0] * 6
+        dD = [-oma * _DIAG[b] + alpha1 * MULT[b] * d[b] - l1f * D * g[b] for b in range(6)]
+        dS = [Aq * (oma * MULT[b] * d[b] - lf * us2 * g[b]) for b in range(6)]
+        J = []
+        for a in range(6):
+            row = []
+            for b in range(6):
+                ddd = oma * ((a == b) - _DIAG[a] * _DIAG[b] / 3.0) - lf * d[a] * g[b]  # du*_a/dv_b
+                e = cD[a] * dD[b] + wt[a] * dS[b] + diag * ddd - cx[a] * x * _DIAG[b]
+                if self.relaxational:
+                    e += cT[a] * eT[b]
+                row.append(e)
+            J.append(row)
+        return ydot, sdot, J
+
+    def observe(self, c, v):
+        x, r, _oma, alpha, D, us2, T = c[0], c[1], c[2], c[3], c[5], c[7], c[15]
+        if self.relaxational:
+            T_g = T if T > 0.0 else 0.0
+        else:
+            t3 = (v[0] + v[1] + v[2]) / 3.0
+            w = [v[0] - t3, v[1] - t3, v[2] - t3, v[3], v[4], v[5]]
+            vs = math.sqrt(sum(MULT[a] * w[a] * w[a] for a in range(6)))
+            T_g = r**self.base.k_f * vs
+        u_s = us2**0.5
+        return {
+            "T_g": T_g, "alpha": alpha, "density_ratio": x, "Delta": D, "u_s": u_s,
+            "convexity_margin": 1.0 - u_s / (D * self.base.convexity),
+        }
+
+
+def embed_principal_state(y_principal):
+    """A principal-axes state ``[eps_1..3, u_1..3, (T_g)]`` as a tensor state (diagonal)."""
+    y = [float(a) for a in y_principal]
+    return np.array(y[:3] + [0.0] * 3 + y[3:6] + [0.0] * 3 + y[6:], dtype=float)
+
+
+def rotate_state(y, R):
+    """The tensor state in axes rotated by ``R`` (``a' = R a R^T`` for eps and u)."""
+    R = np.asarray(R, dtype=float)
+    y = np.asarray(y, dtype=float)
+    e = R @ to_matrix(y[:6]) @ R.T
+    u = R @ to_matrix(y[6:12]) @ R.T
+    return np.array(to_voigt(e) + to_voigt(u) + list(y[12:]), dtype=float)
+
+
+def _solve(J, F):
+    """Solve ``J x = F`` (small, float or complex) by Gaussian elimination with pivoting."""
+    n = len(F)
+    A = [list(row) + [F[i]] for i, row in enumerate(J)]
+    for k in range(n):
+        piv = max(range(k, n), key=lambda i: abs(A[i][k]))
+        A[k], A[piv] = A[piv], A[k]
+        for i in range(k + 1, n):
+            f = A[i][k] / A[k][k]
+            if f != 0.0:
+                for j in range(k, n + 1):
+                    A[i][j] -= f * A[k][j]
+    out = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        s = A[i][n] - sum(A[i][j] * out[j] for j in range(i + 1, n))
+        out[i] = s / A[i][i]
+    return out
+
+
+class TensorElementSystem:
+    """Closed right-hand side of the tensor element under mixed control, for one stage.
+
+    ``drives``: six :class:`~gsh_lab.models.element.Drive` in Voigt order (a strain-rate
+    drive of an off-diagonal component gives the rate of the tensor component
+    ``eps_ij``, compression-positive like every user rate; a stress drive's
+    ``weights``, if given, has six entries). Interface as
+    :class:`~gsh_lab.models.element.ElementSystem`: ``rhs``, ``jacobian``
+    (complex-step through the rate solve), ``residual``, ``rates_ok``,
+    ``control_determinant``, plus :meth:`observe` (the outputs).
+    """
+
+    #: :func:`gsh_lab.lab.observe` hands the outputs over to :meth:`observe`
+    computes_outputs = True
+
+    def __init__(self, kernel: TensorKernel, drives, t_start: float, kappa: float = 0.0,
+                 T_a: float = 0.0):
+        if len(drives) != 6:
+            raise ValueError("a tensor element needs one drive per Voigt component (six)")
+        self.kernel = kernel
+        self.drives = tuple(drives)
+        self.t_start = float(t_start)
+        self.kappa = float(kappa)
+        self.Ta2 = float(T_a) ** 2
+        self.S = [i for i, dr in enumerate(self.drives) if dr.kind == STRESS]
+        self.W = [
+            tuple(self.drives[i].weights or tuple(1.0 if k == i else 0.0 for k in range(6)))
+            for i in self.S
+        ]
+        self._v_known = [(-dr.rate if dr.kind == STRAIN_RATE else 0.0) for dr in self.drives]
+        self._v_cache = list(self._v_known)
+        self.newton_failures = 0
+        self.newton_iterations = 0
+        self.converged = True
+
+    def target(self, t):
+        tau = t - self.t_start
+        return [self.drives[i].target + self.drives[i].rate * tau for i in self.S]
+
+    def _held(self, w, s):
+        return sum(w[k] * s[k] for k in range(6))
+
+    def residual(self, t, y):
+        """Largest relative deviation of a stress-controlled combination from its target."""
+        if not self.S:
+            return 0.0
+        s = [a.real for a in self.kernel.stress(self.kernel.prepare(y, self.Ta2))]
+        size = max(abs(a) for a in s)
+        return max(abs(self._held(w, s) - tgt) / max(abs(tgt), size, 1.0)
+                   for w, tgt in zip(self.W, self.target(t)))
+
+    def solve_rates(self, t, y, c=None, guess=None, need_J=False):
+        """Tension-positive rates (six) with the stress targets held: ``(v, ydot, sdot, J)``."""
+        k = self.kernel
+        if c is None:
+            c = k.prepare(y, self.Ta2)
+        S = self.S
+        v = list(self._v_cache if guess is None else guess)
+        for i in range(6):
+            if i not in S:
+                v[i] = self._v_known[i]
+        if not S:
+            ydot, sdot, J = k.evaluate(c, v, need_J)
+            return v, ydot, sdot, J
+        goal = [self.drives[i].rate for i in S]
+        if self.kappa:
+            sigma = k.stress(c)
+            for n, (w, tgt) in enumerate(zip(self.W, self.target(t))):
+                goal[n] += self.kappa * (tgt - self._held(w, sigma))
+        converged = False
+        for _ in range(_NEWTON_MAXITER):
+            ydot, sdot, J = k.evaluate(c, v)
+            self.newton_iterations += 1
+            F = [self._held(w, sdot) - g_ for w, g_ in zip(self.W, goal)]
+            Jss = [[sum(w[a] * J[a][j] for a in range(6)) for j in S] for w in self.W]
+            try:
+                dv = _solve(Jss, F)
+            except (ZeroDivisionError, OverflowError):
+                break
+            step = 0.0
+            for n, i in enumerate(S):
+                v[i] -= dv[n]
+                step = max(step, abs(dv[n]))
+            vmax = max(abs(a) for a in v)
+            if step <= 1e-13 * vmax or vmax == 0.0:
+                converged = True
+                ydot, sdot, J = k.evaluate(c, v, need_J)
+                break
+        self.converged = converged
+        if not converged:
+            self.newton_failures += 1
+        return v, ydot, sdot, J
+
+    def rates_ok(self, t, y) -> bool:
+        if not self.S:
+            return True
+        self.solve_rates(t, list(y), guess=self._v_cache)
+        return self.converged
+
+    def rhs(self, t, y):
+        try:
+            v, ydot, _, _ = self.solve_rates(t, y.tolist())
+        except (OverflowError, ZeroDivisionError):
+            return np.full(len(y), np.nan)
+        self._v_cache = v
+        return np.array(ydot)
+
+    def jacobian(self, t, y):
+        """Complex-step Jacobian of :meth:`rhs`, including the solved rates."""
+        n = len(y)
+        out = np.empty((n, n))
+        yc = [complex(a) for a in y]
+        guess = [complex(a) for a in self._v_cache]
+        for j in range(n):
+            yj = list(yc)
+            yj[j] += 1j * _COMPLEX_STEP
+            _, ydot, _, _ = self.solve_rates(t, yj, guess=guess)
+            for i in range(n):
+                out[i, j] = ydot[i].imag / _COMPLEX_STEP
+        return out
+
+    def control_determinant(self, t, y):
+        """Determinant of ``d(W sigmadot)/d v_S``; a sign change: the targets cannot be held."""
+        if not self.S:
+            return 1.0
+        _, _, _, J = self.solve_rates(t, list(y), guess=self._v_cache, need_J=True)
+        rows = [[sum(w[a] * J[a][j] for a in range(6)) for j in self.S] for w in self.W]
+        return float(np.linalg.det(np.array(rows, dtype=complex)).real)
+
+    # -- outputs -------------------------------------------------------------
+    def observe(self, params, t, y, rates=True) -> dict:
+        """All scalar outputs at one state (compression-positive, SI); see
+        :mod:`gsh_lab.observables`. Triaxial scalars are formed from the diagonal
+        components like on the principal-axes path (``zz`` axial)."""
+        k = self.kernel
+        y = [float(a) for a in y]
+        c = k.prepare(y, self.Ta2)
+        if rates:
+            v = self.solve_rates(t, y, c, guess=self._v_cache)[0]
+        else:
+            v = self._v_cache
+        s = [float(a.real) for a in k.stress(c)]
+        e = [float(a) for a in to_user(y[:6])]
+        obs = {n: float(val) for n, val in k.observe(c, v).items()}
+        s1, s2, s3 = s[:3]
+        e1, e2, e3 = e[:3]
+        p = (s1 + s2 + s3) / 3.0
+        sr, er = 0.5 * (s1 + s2), 0.5 * (e1 + e2)
+        q = s3 - sr
+        sigma_s = math.sqrt(sum(MULT[a] * (s[a] - p * _DIAG[a]) ** 2 for a in range(6)))
+        out = {
+            "time": t,
+            "eps_xx": e1, "eps_yy": e2, "eps_zz": e3,
+            "eps_a": e3, "eps_r": er, "eps_v": e1 + e2 + e3, "eps_q": 2.0 / 3.0 * (e3 - er),
+            "eps_a_engineering": -math.expm1(-e3),
+            "eps_xy": e[5], "gamma_xy": 2.0 * e[5],
+            "sigma_xx": s1, "sigma_yy": s2, "sigma_zz": s3, "sigma_a": s3, "sigma_r": sr,
+            "sigma_xy": s[5], "tau_over_sigma_n": s[5] / s2,
+            # major principal stress direction in the xy plane, from y towards x
+            "principal_stress_angle": 0.5 * math.degrees(math.atan2(2.0 * s[5], s2 - s1)),
+            "p": p, "q": q, "sigma_s": sigma_s, "stress_ratio": q / p, "q_over_sigma_r": q / sr,
+            "void_ratio": params.void_ratio(obs["density_ratio"]),
+        }
+        out.update(obs)
+        out["_strain"] = to_matrix(e)
+        out["_stress"] = to_matrix(s)
+        out["_u"] = to_matrix([-a for a in y[6:12]])
+        out["_v"] = to_matrix([-float(a.real) for a in v])
+        return out
+
+
+def collect(system: TensorElementSystem, params, t_out, y_out) -> dict[str, np.ndarray]:
+    """Outputs at the sampled states; ``strain``, ``stress``, ``elastic_strain`` and
+    ``strain_rate`` are full symmetric 3 x 3 tensors (compression-positive)."""
+    rows = [system.observe(params, float(t), y_out[:, i]) for i, t in enumerate(t_out)]
+    data = {n: np.array([r[n] for r in rows]) for n in rows[0] if not n.startswith("_")}
+    for name, key in (("strain", "_strain"), ("stress", "_stress"),
+                      ("elastic_strain", "_u"), ("strain_rate", "_v")):
+        data[name] = np.array([r[key] for r in rows])
+    return data
+
+
+# -- breakdown events ------------------------------------------------------------------
+def breakdown_events(level, kernel: TensorKernel) -> list[BreakdownEvent]:
+    """The principal-axes level's breakdown events, for the tensor state: ``alpha``
+    reaches 1, density window, ``Delta`` vanishes, tension (smallest principal
+    stress), yield surface [2b-3] with the full ``u_s``."""
+    base = kernel.base
+    x0, xb, conv = base.x0, base.xb, base.convexity
+    x_lp = (9.0 * xb + 11.0) / 20.0
+    ab0, a_alpha = base.ab0, base.a_alpha
+    Talpha = getattr(base, "Talpha", 0.0)
+    relax = kernel.relaxational
+
+    def density(y):
+        return x0 * math.exp(-(y[0] + y[1] + y[2]))
+
+    def alpha_limit(y):
+        r = max(1.0 - density(y), 1e-300)
+        sat = 1.0
+        if relax and Talpha:
+            T = max(y[12], 0.0)
+            sat = T / (Talpha + T)
+        return 1.0 - ab0 * r**a_alpha * sat
+
+    def compression(y):
+        s = kernel.stress(kernel.prepare(y))
+        return float(np.linalg.eigvalsh(to_matrix([float(a.real) for a in s]))[0])
+
+    def convexity(y):
+        D = -(y[6] + y[7] + y[8])
+        m = D / 3.0
+        us2 = (y[6] + m) ** 2 + (y[7] + m) ** 2 + (y[8] + m) ** 2 + 2.0 * (
+            y[9] ** 2 + y[10] ** 2 + y[11] ** 2)
+        return D * conv - math.sqrt(us2)
+
+    by_name = {b.name: b for b in level.breakdown_events(base)}  # the level's own reasons
+
+    def event(name, function):
+        return BreakdownEvent(name, function, by_name[name].reason)
+
+    return [
+        event("alpha_reached_1", alpha_limit),
+        event("density_below_rho_lp", lambda y: density(y) / x_lp - 1.0),
+        event("density_at_rho_cp", lambda y: 1.0 - density(y)),
+        event("Delta_vanished", lambda y: -(y[6] + y[7] + y[8])),
+        event("tension", compression),
+        event("yield_surface", convexity),
+    ]
+
+
+def stage_events(level, kernel: TensorKernel, y0, rate_scale, T_a) -> list[BreakdownEvent]:
+    """The level's stage events (``T_g`` runaway on the relaxational level), for the
+    tensor state (``T_g`` is component 12 here, 6 in the principal-axes state)."""
+    if not kernel.relaxational:
+        return []
+    y0 = list(map(float, y0))
+    principal = y0[:3] + y0[6:9] + [y0[12]]  # only T_g (index 6) is read there
+    out = []
+    for b in level.stage_events(kernel.base, principal, rate_scale, T_a):
+        def f(y, fn=b.function):
+            return fn([0.0] * 6 + [y[12]])
+        out.append(BreakdownEvent(b.name, f, b.reason))
+    return out
+
+
+# -- controls and the run loop -----------------------------------------------------------
+def uses_tensor_element(stages) -> bool:
+    """Does a scene with these stages need the tensor element (a simple-shear stage, or an
+    until condition on a variable only the tensor element computes)?"""
+    for st in stages:
+        if getattr(st, "shear", None) is not None:
+            return True
+        if any(c.variable in TENSOR_VARIABLES or set(c.variables) & TENSOR_VARIABLES
+               for c in st.until):
+            return True
+    return False
+
+
+def tensor_drives(stage, stress_now) -> list[Drive]:
+    """Six drives for a stage; ``stress_now`` is the Voigt stress at the stage start.
+
+    Simple shear (``stage.shear``): ``eps_xy`` at rate ``rate/2`` (``rate`` is the
+    engineering ``dgamma_xy/dt``), ``sigma_yy`` held (``normal: stress``) or ``eps_yy``
+    at rate 0 (``normal: height``); the other four components at rate 0. Any other
+    stage: its ``xx, yy, zz`` controls as on the principal-axes path
+    (:func:`gsh_lab.lab._drives`), the shear components ``yz, xz, xy`` at rate 0.
+    """
+    sh = getattr(stage, "shear", None)
+    if sh is not None:
+        drives = [Drive(STRAIN_RATE, rate=0.0)] * 6
+        drives[5] = Drive(STRAIN_RATE, rate=0.5 * sh.rate)
+        if sh.normal == "stress":
+            target = stress_now[1] if sh.normal_stress is None else sh.normal_stress
+            drives[1] = Drive(STRESS, rate=0.0, target=target)
+        return drives
+    from gsh_lab.lab import _drives
+
+    out = []
+    for dr in _drives(stage, list(stress_now[:3])):
+        if dr.weights is not None:
+            dr = Drive(dr.kind, dr.rate, dr.target, tuple(dr.weights) + (0.0, 0.0, 0.0))
+        out.append(dr)
+    return out + [Drive(STRAIN_RATE, rate=0.0)] * 3
+
+
+def run_sample_tensor(scene, plan):
+    """Run one sample through every stage on the tensor element (the counterpart of
+    :func:`gsh_lab.lab.run_sample`, with the same statuses, events and messages)."""
+    from gsh_lab import lab
+    from gsh_lab.solver.stage import COMPLETED, FAILED, SKIPPED, STOPPED, Event, integrate_stage
+
+    level, params = scene.level, scene.params
+    try:
+        kernel = TensorKernel(level.kernel(plan.x0))
+    except InputError as exc:
+        raise InputError(exc.message, scene.protocol.source, exc.path) from None
+    breakdown = breakdown_events(level, kernel)
+    y = embed_principal_state(plan.y0)
+    t = 0.0
+    results = []
+    failed = False
+    settings = scene.protocol.solver
+    for index, stage in enumerate(scene.stages):
+        if failed:
+            results.append(lab.StageResult(
+                stage, index, SKIPPED, "skipped: an earlier stage of this sample did not complete",
+                None))
+            continue
+        stress_now = [float(s.real) for s in kernel.stress(kernel.prepare(list(y)))]
+        system = TensorElementSystem(kernel, tensor_drives(stage, stress_now), t,
+                                     settings.constraint_stabilization, stage.T_a)
+        if system.residual(t, list(y)) > max(1e-6, 10.0 * scene.rtol):
+            results.append(lab.StageResult(
+                stage, index, STOPPED,
+                "a held stress target differs from the sample's stress at the stage start "
+                f"(sigma = {', '.join(f'{s / 1e3:.6g}' for s in stress_now)} kPa, Voigt order "
+                "xx, yy, zz, yz, xz, xy); use 'hold' or a stress_rate stage to get there",
+                "stress_target_mismatch"))
+            failed = True
+            continue
+        rates = [abs(dr.rate) for dr in system.drives if dr.kind == STRAIN_RATE and dr.rate]
+        try:
+            v0 = system.solve_rates(t, list(map(float, y)))[0]
+            t3 = sum(v0[:3]) / 3.0
+            rates.append(math.sqrt(sum(MULT[a] * (v0[a] - t3 * _DIAG[a]) ** 2 for a in range(6))))
+        except (ArithmeticError, ValueError):
+            pass
+        events = [
+            Event(b.name, (lambda t_, y_, f=b.function: f(list(map(float, y_)))), -1,
+                  "breakdown", b.reason)
+            for b in breakdown + stage_events(level, kernel, y, max(rates, default=0.0),
+                                              stage.T_a)
+        ]
+        if system.S:
+            d0 = system.control_determinant(t, y)
+            if d0 != 0.0 and math.isfinite(d0):
+                events.append(Event(
+                    "stress_target_singular",
+                    lambda t_, y_, d0=d0, s=system: s.control_determinant(t_, y_) / d0
+                    - lab.SINGULAR_STIFFNESS_RATIO,
+                    -1, "breakdown",
+                    "the stress target cannot be held: the tangent stiffness of the "
+                    f"stress-controlled components fell to {lab.SINGULAR_STIFFNESS_RATIO:g} of "
+                    "its value at the stage start",
+                ))
+        events.extend(lab._condition_event(c, system, params) for c in stage.until)
+        if stage.duration is not None:
+            t_bound, end_msg = t + stage.duration, "reached the stage duration"
+        else:
+            t_bound, end_msg = t + lab.MAX_STAGE_DURATION, "reached the time bound"
+        try:
+            integ = integrate_stage(
+                system, y, t, t_bound, scene.method, scene.rtol, scene.atol, events,
+                max_steps=settings.max_steps, stop_message=end_msg,
+                residual_limit=max(1e-3, 10.0 * scene.rtol),
+            )
+        except (ArithmeticError, ValueError) as exc:
+            results.append(lab.StageResult(
+                stage, index, FAILED, f"numerical error at the stage start: {exc}", None))
+            failed = True
+            continue
+        status, message = integ.status, integ.message
+        if status == COMPLETED and integ.event is None and stage.duration is None:
+            status = lab.INCOMPLETE
+            message = (f"until condition not met within {lab.MAX_STAGE_DURATION:g} s "
+                       "(the stage's time bound)")
+        t_out, y_out = integ.sample(stage.output.points, stage.output.every, stage.output.log_from)
+        data = collect(system, params, t_out, y_out)
+        stats = {
+            "nfev": integ.nfev, "njev": integ.njev, "nlu": integ.nlu, "n_steps": integ.n_steps,
+            "wall_time": integ.wall_time, "constraint_residual": integ.max_residual,
+            "t_start": integ.t_start, "t_end": integ.t_end,
+            "stress_controlled": [COMPONENTS[i] for i in system.S],
+            **integ.stats,
+        }
+        results.append(lab.StageResult(stage, index, status, message, integ.event, data, stats))
+        y, t = integ.y_end, integ.t_end
+        if status != COMPLETED:
+            failed = True
+    return lab.SampleResult(plan, results)
+
+
+# -- closed forms used as oracles ---------------------------------------------------------
+def critical_density_at_pressure(params, pressure: float, alpha1_stress_term: bool = False):
+    """Density ``x`` whose critical state [3b-3a, 3b-4a] has the mean stress ``pressure``
+    (in simple shear at the critical state ``sigma_xx = sigma_yy = sigma_zz = P_c``, so
+    this is the critical density at normal stress ``sigma_yy``); None outside the window."""
+    from scipy.optimize import brentq
+
+    from gsh_lab.material.critical import admissible_density_range, critical_state
+
+    lo, hi = admissible_density_range(params)
+
+    def f(x):
+        return math.log(critical_state(params, x, alpha1_stress_term).P_c / pressure)
+
+    if lo >= hi or f(lo) * f(hi) > 0.0:
+        return None
+    return brentq(f, lo, hi, xtol=1e-14)

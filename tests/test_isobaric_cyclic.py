@@ -1,0 +1,77 @@
+"""Isobaric cyclic loading: the strain loci of the paper's Fig. "butterfly1" (a, c).
+
+Measurable features, not pictures: the sign of the dilatancy ``d eps_v/|d eps_q|``
+along every branch, the accumulation of ``eps_v`` and ``eps_q`` per cycle.
+"""
+
+from functools import cache
+
+import numpy as np
+
+from gsh_lab.lab import run_scene
+from gsh_lab.protocol.parse import load_protocol
+from gsh_lab.scene.build import build_scene
+
+
+@cache
+def _stages():
+    result = run_scene(build_scene(load_protocol("isobaric_cyclic")))
+    assert result.ok, [s.message for s in result.samples[0].stages if not s.ok]
+    return result.samples[0].stages
+
+
+def _run(amplitude):
+    return [s for s in _stages() if s.spec.name.startswith(amplitude + "_")]
+
+
+def _dilatancy(d):
+    """d eps_v / |d eps_q| along a branch (positive: contraction)."""
+    return np.diff(d["eps_v"]) / np.abs(np.diff(d["eps_q"]))
+
+
+def _p_held(stages):
+    for st in stages:
+        assert np.abs(st.data["p"] / 5e5 - 1).max() < 1e-5
+
+
+def test_small_amplitude_sawtooth():
+    stages = _run("small")
+    _p_held(stages)
+    assert len(stages) == 8
+    for st in stages:
+        d = st.data
+        assert np.all(np.diff(d["eps_v"]) > 0), st.spec.name  # contracts on load and unload
+        assert _dilatancy(d).min() > 0.04, st.spec.name  # no dilation anywhere
+        going_up = "_load" in st.spec.name
+        assert np.all((np.diff(d["eps_q"]) > 0) == going_up), st.spec.name  # the saw's teeth
+    # per cycle (load + unload): eps_q ratchets forward, eps_v accumulates; both by
+    # shrinking amounts (the locus closes slowly)
+    ends = [st.data for st in stages[1::2]]
+    eq = np.array([0.0] + [d["eps_q"][-1] for d in ends])
+    ev = np.array([0.0] + [d["eps_v"][-1] for d in ends])
+    assert np.all(np.diff(eq) > 0) and np.all(np.diff(eq, 2) < 0), eq
+    assert np.all(np.diff(ev) > 0) and np.all(np.diff(ev, 2) < 0), ev
+
+
+def test_large_amplitude_butterfly():
+    stages = _run("large")
+    _p_held(stages)
+    assert len(stages) == 9
+    for st in stages:
+        d = st.data
+        D = _dilatancy(d)
+        # contraction right after the reversal, dilation before the extreme (both sides)
+        assert D[:5].min() > 0.1 and D[-1] < -0.05, (st.spec.name, D[:5], D[-5:])
+        # so eps_v has its maximum inside the branch: e against eps_q is a crescent
+        i = int(np.argmax(d["eps_v"]))
+        assert 0 < i < len(d["eps_v"]) - 1, st.spec.name
+    # over a cycle the contraction wins, by a shrinking amount
+    ends = np.array([st.data["eps_v"][-1] for st in stages[0::2]])  # at q = 420 kPa
+    assert np.all(np.diff(ends) > 0) and np.all(np.diff(ends, 2) < 0), ends
+
+
+def test_small_and_large_differ_in_the_sign_of_the_dilatancy():
+    """The feature telling the sawtooth from the butterfly."""
+    small = min(_dilatancy(st.data).min() for st in _run("small"))
+    large = max(-_dilatancy(st.data).min() for st in _run("large"))
+    assert small > 0.04 and large > 0.05
