@@ -15,8 +15,9 @@ _PACKAGE = Path(__file__).resolve().parent
 
 
 def shipped_dir(kind: str) -> Path:
-    """Folder holding the shipped files of ``kind`` (``protocols`` or ``parameter_sets``)."""
-    if kind not in ("protocols", "parameter_sets"):
+    """Folder holding the shipped files of ``kind`` (``protocols``, ``parameter_sets`` or
+    ``data``: the measured curves, installed as ``gsh_lab.data``)."""
+    if kind not in ("protocols", "parameter_sets", "data"):
         raise ValueError(f"unknown kind of shipped file: {kind!r}")
     inside = _PACKAGE / kind  # installed: gsh_lab/protocols, gsh_lab/parameter_sets
     if inside.is_dir():

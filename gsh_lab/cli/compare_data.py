@@ -1,0 +1,234 @@
+"""``gsh-lab compare``: simulated against measured curves (and protocols from measured tests).
+
+Not to be confused with ``gsh-lab run --compare-levels`` (:mod:`gsh_lab.compare`),
+which compares two model levels with each other.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import click
+
+from gsh_lab.cli.options import fail_input, handles_input_errors, params_option
+from gsh_lab.errors import InputError
+
+
+def _check_output(path: Path | None, overwrite: bool, what: str) -> None:
+    if path is None:
+        return
+    if path.exists() and not overwrite:
+        fail_input(f"{path}: {what} exists; pass --overwrite to replace it")
+    if not path.parent.exists():
+        fail_input(f"{path}: folder {path.parent} does not exist")
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _jsonable(obj):
+    """NaN/inf -> None, so the file is strict JSON."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    return obj
+
+
+def write_json(path: Path, data: dict) -> None:
+    _atomic_write(path, json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
+
+
+def save_plot(path: Path, draw) -> None:
+    """``draw(tmp_path)`` writes the figure; it lands at ``path`` only when complete."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        draw(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def check_plot_name(path: Path | None) -> None:
+    if path is not None and path.suffix.lower() not in (".png", ".pdf", ".svg"):
+        fail_input(f"{path}: --plot needs a .png, .pdf or .svg file name")
+
+
+def load_data(data: str, columns: Path | None, strain_measure: str | None):
+    from gsh_lab.experiments.data import load_column_mapping, read_dataset
+
+    mapping = load_column_mapping(columns) if columns is not None else None
+    return read_dataset(data, mapping, strain_measure)
+
+
+def _parse_matches(values) -> dict[str, str]:
+    out = {}
+    for item in values:
+        s, sep, t = item.partition("=")
+        if not sep or not s.strip() or not t.strip():
+            raise InputError(f"--match {item!r}: expected SAMPLE=TEST", "command line", "--match")
+        out[s.strip()] = t.strip()
+    return out
+
+
+@click.command()
+@click.argument("inputs", nargs=-1, required=True, metavar="RESULT.h5 DATA")
+@click.option("--plot", "plot_path", type=click.Path(path_type=Path), default=None,
+              help="Overlay q-eps_a, eps_v-eps_a, q/p-eps_a and q-p to this PNG/PDF/SVG.")
+@click.option("--json", "json_path", type=click.Path(path_type=Path), default=None,
+              help="Write the metrics to this JSON file (SI: Pa, strains as fractions).")
+@click.option("--match", "matches", multiple=True, metavar="SAMPLE=TEST",
+              help="Compare result sample SAMPLE with test TEST (repeatable); other samples "
+                   "are matched to tests of the same name.")
+@click.option("--stage", default=None, metavar="NAME",
+              help="Stage of the result to compare (default: the last stage that ran); "
+                   "strains count from its start.")
+@click.option("--columns", type=click.Path(path_type=Path), default=None, metavar="MAP.yaml",
+              help="Column mapping for a plain CSV (see docs/compare-and-fit.md).")
+@click.option("--strain-measure", type=click.Choice(["engineering", "logarithmic"]),
+              default=None, help="Strain measure of a database file (default engineering).")
+@click.option("--grid-points", type=click.IntRange(2, 100000), default=201, show_default=True,
+              help="Points of the common eps_a grid over the overlapping range.")
+@click.option("--make-protocol", "make_protocol", is_flag=True,
+              help="Instead: write a protocol reproducing the tests of DATA (one argument) "
+                   "to -o.")
+@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
+              help="With --make-protocol: the protocol YAML file to write.")
+@click.option("--tests", "test_ids", default=None, metavar="ID,ID,...",
+              help="With --make-protocol: the tests to include (default: all).")
+@params_option
+@click.option("--density-from", type=click.Choice(["void_ratio", "relative_density"]),
+              default="void_ratio", show_default=True,
+              help="With --make-protocol: how e_0 becomes the sample's density.")
+@click.option("--rtol", default=1e-5, type=float, show_default=True,
+              help="With --make-protocol: the protocol's relative tolerance.")
+@click.option("--method", default="LSODA", show_default=True,
+              help="With --make-protocol: the protocol's integration method.")
+@click.option("--overwrite", is_flag=True, help="Replace existing output files.")
+@click.option("-q", "--quiet", is_flag=True, help="Print only warnings and errors.")
+@handles_input_errors
+def compare(inputs, plot_path, json_path, matches, stage, columns, strain_measure, grid_points,
+            make_protocol, output, test_ids, parameter_set, density_from, rtol, method,
+            overwrite, quiet):
+    """Compare the samples of RESULT.h5 with the measured tests of DATA.
+
+    DATA is a Sand Triaxial Test Database CSV (e.g. the shipped
+    karlsruhe_fine_sand_drained, by name or path) or a plain CSV with
+    --columns. Curves are matched sample-to-test by name or --match, put on a
+    common grid of log axial strain over their overlapping range, and compared:
+    RMSE of q and eps_v, peak q and its strain, final eps_v, per test and
+    overall.
+
+    With --make-protocol DATA -o PROTOCOL.yaml: write a drained triaxial protocol
+    whose samples are the tests' initial states (sigma_r0, e_0).
+    """
+    if make_protocol:
+        _make_protocol(inputs, output, test_ids, parameter_set, density_from, rtol, method,
+                       columns, strain_measure, overwrite, quiet)
+        return
+    if len(inputs) != 2:
+        fail_input("compare needs RESULT.h5 and DATA (or --make-protocol DATA -o FILE)")
+    if output is not None:
+        fail_input("-o is for --make-protocol; use --json/--plot for the comparison")
+    result_path, data = Path(inputs[0]), inputs[1]
+    _check_output(json_path, overwrite, "JSON file")
+    _check_output(plot_path, overwrite, "plot")
+    check_plot_name(plot_path)
+    from gsh_lab.experiments.metrics import (
+        compare_curves,
+        curves_from_result,
+        format_table,
+        match_samples,
+        overall,
+        plot_comparison,
+    )
+    from gsh_lab.result.hdf5 import read_result
+
+    if not result_path.is_file():
+        raise InputError("result file not found", str(result_path))
+    try:
+        result = read_result(result_path)
+    except (OSError, ValueError, KeyError) as exc:
+        raise InputError(f"cannot read a gsh-lab result: {str(exc).splitlines()[0]}",
+                         str(result_path)) from None
+    dataset = load_data(data, columns, strain_measure)
+    curves = curves_from_result(result, stage, str(result_path))
+    pairs = match_samples(list(curves), dataset.ids, _parse_matches(matches))
+    pairs.sort(key=lambda pair: dataset.ids.index(pair[1]))  # in the data file's order
+    metrics = [compare_curves(dataset.test(t), curves[s], grid_points) for s, t in pairs]
+    summary = overall(metrics)
+    unmatched = [s for s in curves if s not in {p[0] for p in pairs}]
+    if not quiet:
+        click.echo(f"{result_path.name} against {Path(dataset.source).name}: "
+                   f"{len(pairs)} sample(s) matched; common grid: {grid_points} points of log "
+                   "eps_a over each overlap")
+        click.echo(format_table(metrics, summary))
+    if unmatched:
+        click.echo(f"warning: samples without a test (not compared): {', '.join(unmatched)}",
+                   err=True)
+    if json_path is not None:
+        write_json(json_path, {
+            "result": str(result_path), "data": dataset.source,
+            "data_license": dataset.info.get("license", ""),
+            "units": "SI: stresses in Pa, strains as fractions (logarithmic), compression "
+                     "positive",
+            "grid": f"{grid_points} equally spaced log axial strains over the overlap of the "
+                    "simulated and measured eps_a ranges; linear interpolation",
+            "pairs": [{"sample": s, "test": t} for s, t in pairs],
+            "unmatched_samples": unmatched,
+            "tests": [m.to_dict() for m in metrics],
+            "overall": summary,
+        })
+    if plot_path is not None:
+        show = [(dataset.test(t), curves[s]) for s, t in pairs]
+        save_plot(plot_path, lambda tmp: plot_comparison(
+            show, tmp, f"{result_path.name} (lines) against {Path(dataset.source).name} "
+                       "(points)"))
+    if not quiet:
+        written = [str(p) for p in (json_path, plot_path) if p is not None]
+        if written:
+            click.echo(f"wrote {' and '.join(written)}")
+
+
+def _make_protocol(inputs, output, test_ids, parameter_set, density_from, rtol, method,
+                   columns, strain_measure, overwrite, quiet):
+    from gsh_lab.experiments.protocol import protocol_for_tests, protocol_text
+
+    if len(inputs) != 1:
+        fail_input("--make-protocol takes one argument, DATA")
+    if output is None:
+        fail_input("--make-protocol needs -o PROTOCOL.yaml")
+    _check_output(output, overwrite, "output")
+    dataset = load_data(inputs[0], columns, strain_measure)
+    ids = [t.strip() for t in test_ids.split(",") if t.strip()] if test_ids else None
+    tests = dataset.select(ids)
+    kw = {"parameter_set": parameter_set or "I", "density_from": density_from, "rtol": rtol,
+          "method": method}
+    from gsh_lab.scene.build import build_scene
+
+    scene = build_scene(protocol_for_tests(tests, dataset, **kw))  # validates: exit 2 first
+    for w in scene.warnings:
+        click.echo(f"warning: {w}", err=True)
+    _atomic_write(output, protocol_text(tests, dataset, **kw))
+    if not quiet:
+        click.echo(f"wrote {output}: {len(tests)} sample(s) "
+                   f"({', '.join(t.test_id for t in tests)}); run it with gsh-lab run {output} "
+                   "-o RESULT.h5")

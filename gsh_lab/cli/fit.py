@@ -1,0 +1,74 @@
+"""``gsh-lab fit``: calibrate parameters to measured tests; write a new parameter set."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from gsh_lab.cli.compare_data import _check_output, check_plot_name, save_plot, write_json
+from gsh_lab.cli.options import EXIT_BREAKDOWN, fail_input, handles_input_errors
+
+
+@click.command()
+@click.argument("fit_file", metavar="FIT.yaml", type=click.Path(path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="Parameter-set YAML to write (loadable by gsh-lab run --params).")
+@click.option("--json", "json_path", type=click.Path(path_type=Path), default=None,
+              help="Also write the fit report (values, uncertainties, cost, residuals) as JSON.")
+@click.option("--plot", "plot_path", type=click.Path(path_type=Path), default=None,
+              help="Overlay the fitted model on the measured curves (PNG/PDF/SVG).")
+@click.option("--name", default=None, help="Name of the written set (default: the fit file's "
+                                           "'name', else <set>_fit).")
+@click.option("--max-nfev", type=click.IntRange(1, 100000), default=None,
+              help="Limit the least-squares iterations (overrides the fit file).")
+@click.option("--overwrite", is_flag=True, help="Replace existing output files.")
+@click.option("-q", "--quiet", is_flag=True, help="Print only warnings and errors.")
+@handles_input_errors
+def fit(fit_file, output, json_path, plot_path, name, max_nfev, overwrite, quiet):
+    """Adjust the parameters named in FIT.yaml to its tests by least squares.
+
+    Residuals are simulated minus measured q (in units of q_scale) and eps_v
+    (weighted, in units of eps_v_scale) on a grid over each test's measured
+    strain range; the model runs through the library on the hypoplastic level.
+    Prints the fitted values with their standard uncertainty from the Jacobian,
+    the cost and the residuals per test, and writes a parameter set whose
+    fitted values have origin 'fit'. Exit code 1 if the optimiser did not
+    converge (the set is still written, and says so).
+    """
+    from gsh_lab.experiments.fit import load_fit_spec, run_fit, write_parameter_set
+
+    for path, what in ((output, "output"), (json_path, "JSON file"), (plot_path, "plot")):
+        _check_output(path, overwrite, what)
+    check_plot_name(plot_path)
+    if output.suffix not in (".yaml", ".yml"):
+        fail_input(f"{output}: the parameter set needs a .yaml file name")
+    spec = load_fit_spec(fit_file)
+    if max_nfev is not None:
+        spec.options["max_nfev"] = max_nfev
+    if not quiet:
+        click.echo(f"fitting {', '.join(p.name for p in spec.parameters)} of set "
+                   f"{spec.parameter_set} to {', '.join(spec.tests) or 'all tests'} of "
+                   f"{spec.data} ...")
+    result = run_fit(spec)
+    write_parameter_set(output, result, name)
+    if json_path is not None:
+        report = result.to_dict()
+        report["parameter_set_file"] = str(output)
+        write_json(json_path, report)
+    if plot_path is not None:
+        from gsh_lab.experiments.metrics import plot_comparison
+        from gsh_lab.experiments.protocol import sample_name
+
+        pairs = [(t, result.curves[sample_name(t.test_id)]) for t in result.tests
+                 if sample_name(t.test_id) in result.curves]
+        save_plot(plot_path, lambda tmp: plot_comparison(
+            pairs, tmp, f"fit {fit_file.name}: model (lines) against measurement (points)"))
+    if not quiet:
+        click.echo(result.table())
+        click.echo(f"wrote {output}" + "".join(f" and {p}" for p in (json_path, plot_path)
+                                               if p is not None))
+    if not result.success:
+        click.echo(f"warning: the optimiser did not converge: {result.message}", err=True)
+        sys.exit(EXIT_BREAKDOWN)
