@@ -95,9 +95,10 @@ def run(protocol, output, parameter_set, set_values, plot_path, level, method, r
     write_result(output, result, command=["gsh-lab", *sys.argv[1:]],
                  comparison=comparison.to_json() if comparison else None)
     if plot_path is not None:
-        from gsh_lab.result.plot import plot_triaxial
+        from gsh_lab.result.plot import plot_result
 
-        plot_triaxial(output, plot_path, title=f"{prot.name} (set {scene.params.name})")
+        plot_result(output, plot_path, kind="auto",
+                    title=f"{prot.name} (set {scene.params.name})")
     for sample in result.samples:
         for st in sample.stages:
             line = (f"  {sample.plan.spec.name:>12s} / {st.spec.name:<12s} {st.status:<10s} "

@@ -1,59 +1,517 @@
 """Standard soil-mechanics plots of a result file.
 
-:func:`plot_triaxial` draws, for every sample (stages joined): deviator stress
-``q`` against axial strain, volumetric strain against axial strain (both
-compression-positive, contraction up), void ratio against axial strain, and
-the stress path ``q`` against ``p``. A stage that broke down is marked with a
-cross at its last point.
+Every function reads a result file with :func:`gsh_lab.result.hdf5.read_result`
+(layout: ``docs/hdf5-layout.md``) and draws every sample overlaid, one colour
+per sample, its stages joined. A stage that did not complete (``stopped``,
+``failed``, ``incomplete``) is marked with a cross at its last point; the
+legend names the sample, stage and status, and a footnote gives the reason
+(the stage's ``message``).
+
+Kinds (:data:`KINDS`), all compression-positive (contraction and
+compression up), strains in %, stresses in kPa:
+
+``triaxial``
+    ``q``, ``eps_v``, void ratio and the mobilised friction angle
+    ``phi_mob`` (right axis: the stress ratio ``q/p``) against ``eps_a``;
+    the stress path ``q``-``p``; ``e``-``ln p``. :func:`plot_triaxial` (used
+    by ``gsh-lab run --plot``) draws this kind.
+``stress-path``
+    ``q``-``p``, ``sigma_r``-``sigma_a`` and ``e``-``ln p``.
+``cyclic``
+    ``q``-``eps_a`` (hysteresis), ``sigma_r``-``sigma_a``, ``eps_r``-``eps_a`` and
+    ``e - e0``-``eps_q`` (the paper's butterfly plots, Fig. "butterfly1").
+``creep``
+    the stages that hold every stress, against the time since the stage
+    started on a log axis: the creep strain ``eps_a - eps_a(0)``, ``eps_v -
+    eps_v(0)``, ``T_g`` (log) and ``T_g t`` (levels off near ``1/r_T``, Eq.
+    3b-10); with ``q``-``eps_a`` of the whole run for context.
+``time``
+    ``q``, ``p``, ``eps_a``, ``eps_v``, void ratio and ``T_g`` against the
+    time (vibration, tapping).
+
+``auto`` (:func:`auto_kind`) picks a kind from what the stages control (read
+from the file's stage attributes): a rate that changes sign between stages
+-> ``cyclic``; a stage that holds every component without a driving rate ->
+``creep`` (``time`` if an ambient temperature ``T_a`` acts there); any
+``T_a`` -> ``time``; otherwise ``triaxial``.
+
+Besides the datasets of the file, these derived variables can be plotted
+(:data:`DERIVED`): ``phi_mob`` (mobilised friction angle, ``sin phi_mob =
+(sigma_a - sigma_r)/(sigma_a + sigma_r) = q/(2 sigma_r + q)``, as in the
+paper's triaxial figure; negative in extension), ``stage_time`` (time since
+the stage started), ``void_ratio_change`` (``e - e0``), ``eps_s`` and
+``u_s_signed`` (the Frobenius norms of the strain and elastic-strain
+deviators, signed by ``eps_a - eps_r`` and ``u_a - u_r``: the paper's
+``eps_s`` and ``u_s`` of Fig. 2), ``v_s`` (the shear rate, the Frobenius
+norm of the strain-rate deviator [1/s]).
+
+matplotlib is imported inside the functions (Agg backend), so importing this
+module is cheap.
 """
 
 from __future__ import annotations
 
+import json
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
+from gsh_lab.observables import VARIABLES
 
-def _joined(stages, key):
-    return np.concatenate([d[key] for _, _, d in stages if key in d and len(d[key])])
+KINDS = ("triaxial", "stress-path", "cyclic", "creep", "time")
+
+#: derived variable -> (unit, description)
+DERIVED: dict[str, tuple[str, str]] = {
+    "phi_mob": ("deg", "mobilised friction angle, sin phi = (sigma_a - sigma_r)/(sigma_a + "
+                "sigma_r)"),
+    "stage_time": ("s", "time since the stage started"),
+    "void_ratio_change": ("1", "e - e0 (change of void ratio since the start)"),
+    "eps_s": ("1", "signed shear strain sqrt(2/3) (eps_a - eps_r) (Frobenius norm of the "
+              "deviator)"),
+    "u_s_signed": ("1", "deviatoric elastic strain sqrt(2/3) (u_a - u_r), signed"),
+    "v_s": ("1/s", "shear rate, Frobenius norm of the strain-rate deviator"),
+}
+
+#: statuses that count as a normal end of a stage (others are marked)
+_OK = ("completed",)
 
 
-def plot_triaxial(result_path: str | Path, png_path: str | Path, title: str | None = None) -> Path:
+# ---------------------------------------------------------------------------- data access
+
+
+def ran_stages(stages):
+    """The stages of one sample that produced output (skipped stages have none)."""
+    return [s for s in stages if "time" in s[2] and len(s[2]["time"])]
+
+
+def _deviator_norm_signed(tensor: np.ndarray) -> np.ndarray:
+    diag = np.einsum("nii->ni", tensor)
+    radial = 0.5 * (diag[:, 0] + diag[:, 1])
+    return np.sqrt(2.0 / 3.0) * (diag[:, 2] - radial)
+
+
+def values(stage, name: str, sample_stages=None) -> np.ndarray:
+    """Variable ``name`` of one stage ``(stage_name, attrs, data)`` as an array (SI).
+
+    ``name`` is a dataset or one of :data:`DERIVED`; ``sample_stages`` (all
+    stages of the sample) is needed for ``void_ratio_change``.
+    """
+    _, attrs, data = stage
+    if name in data and np.ndim(data[name]) == 1:
+        return np.asarray(data[name], dtype=float)
+    if name == "phi_mob":
+        sa, sr = data["sigma_a"], data["sigma_r"]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.degrees(np.arcsin(np.clip((sa - sr) / (sa + sr), -1.0, 1.0)))
+    if name == "stage_time":
+        return data["time"] - float(attrs.get("t_start", data["time"][0]))
+    if name == "void_ratio_change":
+        first = ran_stages(sample_stages or [stage])[0]
+        return data["void_ratio"] - first[2]["void_ratio"][0]
+    if name == "eps_s":
+        return _deviator_norm_signed(data["strain"])
+    if name == "u_s_signed":
+        return _deviator_norm_signed(data["elastic_strain"])
+    if name == "v_s":
+        rate = data["strain_rate"]
+        dev = rate - np.einsum("nii->n", rate)[:, None, None] / 3.0 * np.eye(3)
+        return np.sqrt(np.einsum("nij,nij->n", dev, dev))
+    raise KeyError(name)
+
+
+def variables_in(runs: dict) -> list[str]:
+    """Names that :func:`values` can give for every ran stage of ``runs`` (sorted)."""
+    names = None
+    for stages in runs.values():
+        for st in ran_stages(stages):
+            here = {k for k, v in st[2].items() if np.ndim(v) == 1}
+            have = set(st[2])
+            if {"sigma_a", "sigma_r"} <= have:
+                here.add("phi_mob")
+            if "void_ratio" in have:
+                here.add("void_ratio_change")
+            if "strain" in have:
+                here.add("eps_s")
+            if "elastic_strain" in have:
+                here.add("u_s_signed")
+            if "strain_rate" in have:
+                here.add("v_s")
+            here.add("stage_time")
+            names = here if names is None else names & here
+    return sorted(names or ())
+
+
+def unit_of(name: str) -> str:
+    if name in VARIABLES:
+        return VARIABLES[name][1]
+    if name in DERIVED:
+        return DERIVED[name][0]
+    return ""
+
+
+def _scale(name: str) -> tuple[float, str]:
+    """Plot factor and unit: strains in %, stresses in kPa, the rest as stored."""
+    dim = VARIABLES.get(name, ("",))[0]
+    if dim == "strain" or name in ("eps_s", "u_s_signed", "Delta", "u_s"):
+        return 100.0, "%"
+    if dim == "pressure":
+        return 1e-3, "kPa"
+    return 1.0, unit_of(name)
+
+
+_LABELS = {
+    "q": "deviator stress q", "p": "mean stress p", "eps_a": "axial strain eps_a",
+    "eps_v": "volumetric strain eps_v (contraction +)", "void_ratio": "void ratio e",
+    "phi_mob": "mobilised friction angle phi_mob", "stress_ratio": "stress ratio q/p",
+    "sigma_a": "axial stress sigma_a", "sigma_r": "radial stress sigma_r",
+    "eps_r": "radial strain eps_r", "eps_q": "shear strain eps_q",
+    "void_ratio_change": "e - e0", "T_g": "granular temperature T_g",
+    "q_over_sigma_r": "q / sigma_r", "stage_time": "time in stage t",
+}
+
+
+def _relative_label(name: str) -> str:
+    unit = _scale(name)[1]
+    return f"{name} - {name}(stage start)" + (f" [{unit}]" if unit and unit != "1" else "")
+
+
+def axis_label(name: str) -> str:
+    unit = _scale(name)[1]
+    text = _LABELS.get(name, name)
+    return f"{text} [{unit}]" if unit and unit != "1" else text
+
+
+def read_runs(result_path: str | Path) -> tuple[dict, dict]:
+    """``(runs, info)``: :func:`read_result` of the file and its provenance
+    (:func:`gsh_lab.result.export.provenance`)."""
+    from gsh_lab.result.export import provenance
+    from gsh_lab.result.hdf5 import read_result
+
+    return read_result(result_path), provenance(result_path)
+
+
+# ---------------------------------------------------------------------------- choosing a kind
+
+
+def _controls(attrs) -> dict:
+    try:
+        return json.loads(attrs.get("controls", "{}"))
+    except (TypeError, ValueError):
+        return {}
+
+
+def auto_kind(runs: dict) -> tuple[str, str]:
+    """``(kind, reason)``: the plot kind that suits what the protocol controls."""
+    signs: dict[str, set] = {}
+    held, held_ta, any_ta = False, False, False
+    for stages in runs.values():
+        for _, attrs, _ in stages:
+            ctl = _controls(attrs)
+            t_a = float(attrs.get("T_a", 0.0) or 0.0)
+            any_ta |= t_a > 0
+            driven = False
+            for axis, c in ctl.items():
+                if c.get("kind") in ("strain_rate", "stress_rate") and c.get("value"):
+                    signs.setdefault(f"{axis}:{c['kind']}", set()).add(np.sign(c["value"]))
+                    driven = True
+            if ctl and not driven:
+                held = True
+                held_ta |= t_a > 0
+    if any(len(s) > 1 for s in signs.values()):
+        return "cyclic", "a controlled rate changes sign between stages"
+    if held and not held_ta:
+        return "creep", "a stage holds every stress without a driving rate"
+    if held_ta:
+        return "time", "a stage holds every stress under an ambient temperature T_a"
+    if any_ta:
+        return "time", "an ambient temperature T_a acts"
+    return "triaxial", "monotonic rate-driven stages"
+
+
+# ---------------------------------------------------------------------------- drawing
+
+
+def _pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from gsh_lab.result.hdf5 import read_result
+    return plt
 
-    runs = read_result(result_path)
-    fig, axes = plt.subplots(2, 2, figsize=(10, 8), constrained_layout=True)
-    (ax_q, ax_v), (ax_e, ax_p) = axes
-    for sample, stages in runs.items():
-        ran = [s for s in stages if "time" in s[2]]
-        if not ran:
-            continue
-        eps_a = 100 * _joined(ran, "eps_a")
-        q = _joined(ran, "q") / 1e3
-        p = _joined(ran, "p") / 1e3
-        line, = ax_q.plot(eps_a, q, label=sample)
-        ax_v.plot(eps_a, 100 * _joined(ran, "eps_v"), color=line.get_color())
-        ax_e.plot(eps_a, _joined(ran, "void_ratio"), color=line.get_color())
-        ax_p.plot(p, q, color=line.get_color())
-        bad = [s for s in ran if s[1].get("status") not in ("completed",)]
-        if bad:
-            ax_q.plot(eps_a[-1], q[-1], "x", color=line.get_color(), ms=10,
-                      label=f"{sample}: {bad[0][1].get('status')}")
-    ax_q.set(xlabel="axial strain eps_a [%]", ylabel="deviator stress q [kPa]")
-    ax_v.set(xlabel="axial strain eps_a [%]", ylabel="volumetric strain eps_v [%] (contraction +)")
-    ax_e.set(xlabel="axial strain eps_a [%]", ylabel="void ratio e")
-    ax_p.set(xlabel="mean stress p [kPa]", ylabel="deviator stress q [kPa]")
-    for ax in axes.flat:
+
+def _stage_filter(kind: str):
+    if kind != "creep":
+        return None
+
+    def held(stage):
+        ctl = _controls(stage[1])
+        return bool(ctl) and not any(
+            c.get("kind") in ("strain_rate", "stress_rate") and c.get("value") for c in ctl.values()
+        )
+
+    return held
+
+
+class _Canvas:
+    """Draws panels of (x, y) variables for every sample; collects breakdown notes."""
+
+    def __init__(self, runs: dict, styles: dict | None = None):
+        self.runs = runs
+        self.styles = styles or {}
+        self.colors: dict[str, str] = {}
+        self.notes: list[str] = []
+        self._noted: set = set()
+
+    def color(self, ax, sample):
+        if sample not in self.colors:
+            self.colors[sample] = f"C{len(self.colors) % 10}"
+        return self.colors[sample]
+
+    def draw(self, ax, xname, yname, *, per_stage=None, relative=(), logx=False, logy=False,
+             legend=False, label_suffix=""):
+        """One panel. ``per_stage`` (a predicate) draws only those stages, each from its
+        own start; ``relative`` names variables shown as change since the stage start."""
+        fx, _ = _scale(xname)
+        fy, _ = _scale(yname)
+        y_seen: list[float] = []
+        for sample, stages in self.runs.items():
+            ran = ran_stages(stages)
+            if per_stage is not None:
+                ran = [s for s in ran if per_stage(s)]
+            if not ran:
+                continue
+            color = self.color(ax, sample)
+            style = self.styles.get(sample, "-")
+            xs, ys = [], []
+            for st in ran:
+                x = values(st, xname, stages) * fx
+                y = values(st, yname, stages) * fy
+                if xname in relative:
+                    x = x - x[0]
+                if yname in relative:
+                    y = y - y[0]
+                xs.append(x)
+                ys.append(y)
+            if per_stage is None:
+                xs, ys = [np.concatenate(xs)], [np.concatenate(ys)]
+            for i, (x, y, st) in enumerate(zip(xs, ys, ran)):
+                keep = np.isfinite(x) & np.isfinite(y)
+                if logx:
+                    keep &= x > 0
+                if logy:
+                    keep &= y > 0
+                label = None
+                if i == 0:
+                    label = sample + label_suffix
+                if per_stage is not None:
+                    label = f"{sample} / {st[0]}"
+                ls = style if per_stage is None else ["-", "--", ":", "-."][i % 4]
+                ax.plot(x[keep], y[keep], ls, color=color, label=label, lw=1.4)
+                if keep.any():
+                    y_seen += [float(y[keep].min()), float(y[keep].max())]
+            # breakdown markers at the last point of each stage that did not complete
+            offsets = np.cumsum([0] + [len(s[2]["time"]) for s in ran])
+            joined_x, joined_y = np.concatenate(xs), np.concatenate(ys)
+            for j, st in enumerate(ran):
+                status = st[1].get("status", "")
+                if status in _OK:
+                    continue
+                k = offsets[j + 1] - 1 if per_stage is None else None
+                px, py = (joined_x[k], joined_y[k]) if k is not None else (xs[j][-1], ys[j][-1])
+                if not (np.isfinite(px) and np.isfinite(py)) or (logx and px <= 0) \
+                        or (logy and py <= 0):
+                    continue
+                event = st[1].get("event", "")
+                ax.plot(px, py, "x", color=color, ms=10, mew=2,
+                        label=f"{sample} / {st[0]}: {status}" + (f" ({event})" if event else ""))
+                key = (sample, st[0])
+                if key not in self._noted:
+                    self._noted.add(key)
+                    self.notes.append(f"x {sample} / {st[0]}: {status} -- "
+                                      f"{st[1].get('message', '')}")
+        ax.set_xlabel(_relative_label(xname) if xname in relative else axis_label(xname))
+        ax.set_ylabel(_relative_label(yname) if yname in relative else axis_label(yname))
+        _log_axes(ax, logx, logy, xname, yname)
+        if y_seen and not logy:
+            lo, hi = min(y_seen), max(y_seen)
+            if 0 < hi - lo <= 1e-6 * max(abs(lo), abs(hi)):  # a held value: show it flat
+                mid = 0.5 * (lo + hi)
+                ax.set_ylim(mid - 0.01 * abs(mid), mid + 0.01 * abs(mid))
         ax.grid(True, alpha=0.3)
-    ax_q.legend()
+        if legend and ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize="small")
+
+
+def _log_axes(ax, logx, logy, xname="", yname=""):
+    """Log scales; stresses keep plain tick labels (a log-p axis spans less than a decade)."""
+    from matplotlib.ticker import LogFormatter
+
+    for on, axis, set_scale, name in ((logx, ax.xaxis, ax.set_xscale, xname),
+                                      (logy, ax.yaxis, ax.set_yscale, yname)):
+        if not on:
+            continue
+        set_scale("log")
+        if VARIABLES.get(name, ("",))[0] == "pressure":
+            axis.set_major_formatter(LogFormatter(labelOnlyBase=False))
+            axis.set_minor_formatter(LogFormatter(labelOnlyBase=False, minor_thresholds=(2, 0.5)))
+
+
+def _friction_axis(ax):
+    """Right axis of a phi_mob panel: the stress ratio q/p (sin phi = 3 eta/(6 + eta))."""
+
+    def phi_to_eta(phi):
+        s = np.sin(np.radians(phi))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return 6.0 * s / (3.0 - s)
+
+    def eta_to_phi(eta):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.degrees(np.arcsin(np.clip(3.0 * eta / (6.0 + eta), -1, 1)))
+
+    sec = ax.secondary_yaxis("right", functions=(phi_to_eta, eta_to_phi))
+    sec.set_ylabel("stress ratio q/p")
+
+
+def _panels(kind: str, runs: dict):
+    """``[(x, y, options)]`` of one kind; options go to :meth:`_Canvas.draw`."""
+    has_tg = any(np.any(np.asarray(st[2].get("T_g", [np.nan])) > 0)
+                 for stages in runs.values() for st in ran_stages(stages))
+    if kind == "triaxial":
+        return (2, 3), [("eps_a", "q", {"legend": True}), ("eps_a", "eps_v", {}),
+                        ("eps_a", "void_ratio", {}), ("eps_a", "phi_mob", {"friction": True}),
+                        ("p", "q", {}), ("p", "void_ratio", {"logx": True})]
+    if kind == "stress-path":
+        return (1, 3), [("p", "q", {"legend": True}), ("sigma_a", "sigma_r", {}),
+                        ("p", "void_ratio", {"logx": True})]
+    if kind == "cyclic":
+        return (2, 2), [("eps_a", "q", {"legend": True}), ("sigma_a", "sigma_r", {}),
+                        ("eps_a", "eps_r", {}), ("eps_q", "void_ratio_change", {})]
+    if kind == "creep":
+        held = _stage_filter("creep")
+        panels = [("eps_a", "q", {"legend": True}),
+                  ("stage_time", "eps_a", {"per_stage": held, "relative": ("eps_a",),
+                                           "logx": True, "legend": True}),
+                  ("stage_time", "eps_v", {"per_stage": held, "relative": ("eps_v",),
+                                           "logx": True})]
+        if has_tg:
+            panels += [("stage_time", "T_g", {"per_stage": held, "logx": True, "logy": True}),
+                       ("stage_time", "T_g_times_t", {"per_stage": held, "logx": True})]
+        return ((2, 3) if has_tg else (1, 3)), panels
+    if kind == "time":
+        panels = [("time", "q", {"legend": True}), ("time", "p", {}), ("time", "eps_a", {}),
+                  ("time", "eps_v", {}), ("time", "void_ratio", {})]
+        if has_tg:
+            panels.append(("time", "T_g", {}))
+        return (2, 3), panels
+    raise ValueError(f"unknown plot kind {kind!r}; valid: auto, {', '.join(KINDS)}")
+
+
+def _footnote(fig, notes: list[str], extra: list[str] = ()) -> None:
+    lines = []
+    width = max(60, int(15.5 * fig.get_figwidth()))  # characters of 7.5 pt monospace
+    for n in list(extra) + notes:
+        lines += textwrap.wrap(n, width, subsequent_indent="  ") or [""]
+    if not lines:
+        return
+    frac = min(0.35, (0.2 + 0.13 * len(lines)) / fig.get_figheight())  # 7.5 pt lines
+    fig.get_layout_engine().set(rect=(0, frac, 1, 1 - frac))
+    fig.text(0.01, frac - 0.01, "\n".join(lines), va="top", ha="left", fontsize=7.5,
+             family="monospace")
+
+
+def _title(info: dict, kind: str, title: str | None) -> str:
     if title:
-        fig.suptitle(title)
+        return title
+    return (f"{info.get('protocol_name', '?')} (parameter set {info.get('set_name', '?')}, "
+            f"{info.get('level', '?')} level) -- {kind}")
+
+
+def plot_result(result_path: str | Path, png_path: str | Path, kind: str = "auto",
+                x: str | None = None, y: str | None = None, title: str | None = None,
+                logx: bool = False, logy: bool = False, dpi: int = 110) -> Path:
+    """Draw ``kind`` (or ``y`` against ``x``) of a result file to ``png_path``.
+
+    Parameters
+    ----------
+    result_path : path of a gsh-lab result file.
+    png_path : image to write (PNG, PDF or SVG by suffix).
+    kind : one of :data:`KINDS` or ``"auto"`` (:func:`auto_kind`); ignored if ``y`` is given.
+    x, y : any names of :func:`variables_in` (``x`` defaults to ``time``).
+    title : figure title (default: protocol, parameter set, level, kind).
+    logx, logy : log axes (for the ``x``/``y`` plot).
+
+    Returns
+    -------
+    The path written.
+    """
+    runs, info = read_runs(result_path)
+    return draw(runs, info, png_path, kind=kind, x=x, y=y, title=title, logx=logx, logy=logy,
+                dpi=dpi)
+
+
+def draw(runs: dict, info: dict, png_path, kind="auto", x=None, y=None, title=None,
+         logx=False, logy=False, dpi=110, styles=None, notes=()) -> Path:
+    """:func:`plot_result` for data already read (``runs`` from :func:`read_result`,
+    ``info`` from :func:`read_runs`); ``styles`` maps a sample to a line style,
+    ``notes`` are put first in the footnote."""
+    plt = _pyplot()
+    canvas = _Canvas(runs, styles)
+    extra = list(notes)
+    if y is not None:
+        x = x or "time"
+        fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+        canvas.draw(ax, x, y, logx=logx, logy=logy, legend=True)
+        label = f"{y} against {x}"
+    else:
+        if kind == "auto":
+            kind, reason = auto_kind(runs)
+            extra.append(f"plot kind 'auto' -> '{kind}': {reason}")
+        (nr, nc), panels = _panels(kind, runs)
+        fig, axes = plt.subplots(nr, nc, figsize=(5.0 * nc, 4.0 * nr + 0.6), layout="constrained",
+                                 squeeze=False)
+        flat = list(axes.flat)
+        for ax, (xn, yn, opts) in zip(flat, panels):
+            opts = dict(opts)
+            friction = opts.pop("friction", False)
+            if yn == "T_g_times_t":
+                _draw_tg_t(canvas, ax, **opts)
+            else:
+                canvas.draw(ax, xn, yn, **opts)
+            if friction:
+                _friction_axis(ax)
+        for ax in flat[len(panels):]:
+            ax.set_visible(False)
+        if kind == "creep" and not any(_stage_filter("creep")(s) for st in runs.values()
+                                       for s in ran_stages(st)):
+            extra.append("no stage holds every stress: the creep panels are empty")
+        label = kind
+    fig.suptitle(_title(info, label, title))
+    _footnote(fig, canvas.notes, extra)
     png_path = Path(png_path)
-    fig.savefig(png_path, dpi=110)
+    fig.savefig(png_path, dpi=dpi)
     plt.close(fig)
     return png_path
+
+
+def _draw_tg_t(canvas: _Canvas, ax, per_stage=None, logx=True, **_):
+    """``T_g t`` against ``t`` in the held stages: levels off near ``1/r_T`` while
+    ``T_g = T0/(1 + r_T T0 t)`` [3b-10]."""
+    for sample, stages in canvas.runs.items():
+        color = canvas.color(ax, sample)
+        for i, st in enumerate(s for s in ran_stages(stages) if per_stage is None or per_stage(s)):
+            t = values(st, "stage_time")
+            tg_t = values(st, "T_g") * t
+            keep = t > 0
+            ax.plot(t[keep], tg_t[keep], ["-", "--", ":", "-."][i % 4], color=color,
+                    label=f"{sample} / {st[0]}")
+    ax.set(xlabel=axis_label("stage_time"),
+           ylabel="T_g t [f0]  (Eq. 3b-10: -> 1/r_T)")
+    _log_axes(ax, logx, False)
+    ax.grid(True, alpha=0.3)
+
+
+def plot_triaxial(result_path: str | Path, png_path: str | Path, title: str | None = None) -> Path:
+    """The ``triaxial`` kind of :func:`plot_result` (``gsh-lab run --plot``)."""
+    return plot_result(result_path, png_path, kind="triaxial", title=title)

@@ -1,0 +1,82 @@
+"""``gsh-lab plot``: the standard plots of a result file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from gsh_lab.cli.options import check_output_path, handles_input_errors, overwrite_option
+from gsh_lab.errors import InputError
+
+_KINDS = ("auto", "triaxial", "stress-path", "cyclic", "creep", "time")
+
+
+def read_result_file(path: Path) -> tuple[dict, dict]:
+    """``(runs, provenance)`` of a result file; a missing or foreign file is an InputError."""
+    if not path.exists():
+        raise InputError("no such file", str(path))
+    if path.is_dir():
+        raise InputError("is a folder, not a result file", str(path))
+    import h5py
+
+    if not h5py.is_hdf5(path):
+        raise InputError("not an HDF5 file (expected a gsh-lab result file)", str(path))
+    from gsh_lab.result.plot import read_runs
+
+    try:
+        return read_runs(path)
+    except (ValueError, KeyError, OSError) as exc:
+        raise InputError(f"not a readable gsh-lab result file ({exc})", str(path)) from None
+
+
+def check_variable(name: str, runs: dict, option: str) -> None:
+    from gsh_lab.result.plot import variables_in
+
+    valid = variables_in(runs)
+    if name not in valid:
+        raise InputError(f"unknown variable {name!r}; valid: {', '.join(valid)}",
+                         "command line", option)
+
+
+@click.command()
+@click.argument("result", metavar="RESULT.h5", type=click.Path(path_type=Path))
+@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
+              help="Image to write (.png, .pdf, .svg); default: RESULT with .png.")
+@click.option("--kind", type=click.Choice(_KINDS), default="auto", show_default=True,
+              help="Which plots: triaxial (q, eps_v, e, phi_mob vs eps_a; q-p; e-ln p), "
+                   "stress-path, cyclic (hysteresis, butterfly), creep (held stages vs log "
+                   "time), time (vs time: vibration, tapping); auto picks by what the "
+                   "protocol controls.")
+@click.option("--x", "x", default=None, metavar="VAR",
+              help="Plot --y against this variable instead (default time).")
+@click.option("--y", "y", default=None, metavar="VAR",
+              help="Any scalar dataset, or phi_mob, stage_time, void_ratio_change, eps_s, "
+                   "u_s_signed, v_s.")
+@click.option("--logx", is_flag=True, help="Log x axis (with --y).")
+@click.option("--logy", is_flag=True, help="Log y axis (with --y).")
+@click.option("--title", default=None, help="Figure title (default: protocol, set, level).")
+@overwrite_option
+@handles_input_errors
+def plot(result, output, kind, x, y, logx, logy, title, overwrite):
+    """Draw the standard soil-mechanics plots of RESULT.h5 (written by gsh-lab run).
+
+    Every sample is overlaid; a stage that did not complete is marked with a
+    cross at its last point, its status in the legend and its reason in a
+    footnote. Strains in %, stresses in kPa, compression-positive.
+    """
+    runs, info = read_result_file(result)
+    if x is not None and y is None:
+        raise InputError("--x needs --y (the variable to plot against it)", "command line", "--x")
+    if y is not None:
+        check_variable(y, runs, "--y")
+        check_variable(x or "time", runs, "--x")
+    if output is None:
+        output = result.with_suffix(".png")
+    if output.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise InputError("needs a .png, .pdf or .svg file name", str(output))
+    check_output_path(output, overwrite, "plot")
+    from gsh_lab.result.plot import draw
+
+    draw(runs, info, output, kind=kind, x=x, y=y, title=title, logx=logx, logy=logy)
+    click.echo(f"wrote {output}")

@@ -1,0 +1,147 @@
+"""gsh-lab figures: the registry, one fast figure end to end, skipping unshipped protocols,
+the overwrite rule."""
+
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from gsh_lab import figures
+from gsh_lab.cli import cli
+from gsh_lab.resources import shipped_files
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+#: entries whose protocols are being written by others; enabled by shipping the protocol
+PENDING = {"cyclic_butterfly": "isobaric_cyclic", "dense_flow_rheology": "dense_flow_rheology"}
+
+
+def _figures(*args):
+    return CliRunner().invoke(cli, ["figures", *map(str, args)], catch_exceptions=False)
+
+
+def test_registry_names_the_paper_figure_and_shipped_protocols():
+    shipped = shipped_files("protocols")
+    assert {"fig2_load_unload", "fig3_approach_critical", "fig3b_vibration", "triaxial",
+            "creep"} | set(PENDING) == set(figures.FIGURES)
+    for name, spec in figures.FIGURES.items():
+        assert spec.caption.startswith(("Paper Fig.", "Creep", "Dense-flow")), name
+        assert "Paper" in spec.paper_figure and ("Fig." in spec.paper_figure
+                                                 or "Sec." in spec.paper_figure)
+        missing = figures.missing_protocols(spec)
+        assert missing == [p for p in spec.protocols if p not in shipped]
+        if name not in PENDING:
+            assert missing == [], f"{name}: protocol(s) {missing} not shipped"
+
+
+def test_only_one_fast_figure_writes_its_png(tmp_path):
+    out = tmp_path / "figs"
+    res = _figures("-o", out, "--only", "triaxial", "--rtol", "1e-4")
+    assert res.exit_code == 0, res.output
+    assert [p.name for p in out.iterdir()] == ["triaxial.png"]
+    png = out / "triaxial.png"
+    assert png.read_bytes()[:8] == PNG_MAGIC and png.stat().st_size > 30_000
+    # the overwrite rule: refused (exit 2, nothing touched), then allowed
+    before = png.read_bytes()
+    res = _figures("-o", out, "--only", "triaxial", "--rtol", "1e-4")
+    assert res.exit_code == 2 and "triaxial.png: figure exists; pass --overwrite" in res.output
+    assert png.read_bytes() == before
+    res = _figures("-o", out, "--only", "triaxial", "--rtol", "1e-4", "--overwrite",
+                   "--keep-results")
+    assert res.exit_code == 0, res.output
+    assert sorted(p.name for p in out.iterdir()) == ["drained_triaxial.h5", "triaxial.png"]
+
+
+def test_figure_with_several_protocols(tmp_path):
+    spec = figures.FIGURES["fig3b_vibration"]
+    out = figures.make_figure(spec, tmp_path, rtol=1e-5)
+    assert out.status == "written" and out.breakdowns == []
+    assert out.path == tmp_path / "fig3b_vibration.png"
+    assert out.path.read_bytes()[:8] == PNG_MAGIC
+
+
+def test_unshipped_protocol_is_skipped_with_a_message(tmp_path, monkeypatch):
+    fake = figures.FigureSpec("future", "Paper Fig. 99", ("no_such_protocol",),
+                              figures.draw_triaxial, "Paper Fig. 99: not yet.")
+    monkeypatch.setitem(figures.FIGURES, "future", fake)
+    out = figures.make_figure(fake, tmp_path)
+    assert out.status == "skipped" and "no_such_protocol, not shipped yet" in out.message
+    assert list(tmp_path.iterdir()) == []
+    res = _figures("-o", tmp_path, "--only", "future")
+    assert res.exit_code == 2
+    assert res.output.strip().startswith("error: command line: --only: figure 'future' skipped")
+    assert "future" in _figures("--list").output
+
+
+def test_pending_entries_are_listed_and_skip_cleanly():
+    listing = _figures("--list").output
+    for name, proto in PENDING.items():
+        assert name in listing and proto in listing
+        spec = figures.FIGURES[name]
+        if figures.missing_protocols(spec):
+            assert f"{name}" in figures.skip_message(spec)
+            assert proto in figures.skip_message(spec)
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--only", "fig9"], "command line: --only: unknown figure 'fig9'; valid: fig2_load_unload"),
+    (["--rtol", "2"], "command line: --rtol: must lie between 0 and 1"),
+])
+def test_bad_options(tmp_path, args, expected):
+    res = _figures("-o", tmp_path / "f", *args)
+    assert res.exit_code == 2 and res.output.startswith("error: " + expected), res.output
+    assert list(tmp_path.iterdir()) == []
+
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.skipif(not (ROOT / "docs" / "figures").exists(), reason="needs the source tree")
+def test_docs_figures_readme_lists_every_figure():
+    readme = ROOT / "docs" / "figures" / "README.md"
+    text = readme.read_text()
+    for name in figures.FIGURES:
+        assert f"`{name}`" in text, name
+
+
+def test_breakdown_is_drawn_marked_and_exits_1(tmp_path, monkeypatch):
+    # the shipped triaxial at 100 kPa: set I's dense sample reaches the yield surface
+    text = shipped_files("protocols")["drained_triaxial"].read_text().replace("500 kPa", "100 kPa")
+    proto = tmp_path / "weak.yaml"
+    proto.write_text(text)
+    spec = figures.FigureSpec("weak", "Paper Fig. 'triaxial'", (str(proto),),
+                              figures.draw_triaxial, "Paper Fig. 'triaxial' at 100 kPa.")
+    monkeypatch.setitem(figures.FIGURES, "weak", spec)
+    out = tmp_path / "figs"
+    res = _figures("-o", out, "--only", "weak", "--rtol", "1e-4")
+    assert res.exit_code == 1
+    assert "breakdown: drained_triaxial: dense / shear: stopped -- yield (convexity) surface" in res.output
+    assert (out / "weak.png").read_bytes()[:8] == PNG_MAGIC
+
+
+def test_rheology_drawing_on_a_rate_step_run(tmp_path):
+    # dense_flow_rheology is not shipped yet: exercise its drawing on two rate steps of a small
+    # hypoplastic run (rate-independent, so no interior minimum is reported)
+    from conftest import protocol_text, run_text, sample
+    from gsh_lab.result import plot as rplot
+    from gsh_lab.result.hdf5 import write_result
+
+    stages = """
+- name: slow
+  control: {axial: {strain_rate: 1e-4 /s}, radial: {volume: hold}}
+  until: [{variable: eps_a, rises_to: 2 %}]
+  output: {points: 11}
+- name: fast
+  control: {axial: {strain_rate: 4e-4 /s}, radial: {volume: hold}}
+  until: [{variable: eps_a, rises_to: 4 %}]
+  output: {points: 11}
+"""
+    h5 = tmp_path / "r.h5"
+    write_result(h5, run_text(protocol_text(sample(x0=0.9), stages, solver="rtol: 1e-4")))
+    runs, info = rplot.read_runs(h5)
+    v_s = [rplot.values(st, "v_s")[-1] for st in runs["s"]]
+    assert v_s[1] == pytest.approx(4 * v_s[0], rel=1e-6)  # sqrt(3/2) times the axial rate
+    assert v_s[0] == pytest.approx(1.5 * (2 / 3) ** 0.5 * 1e-4, rel=1e-6)
+    spec = figures.FIGURES["dense_flow_rheology"]
+    png = tmp_path / "rheology.png"
+    spec.draw([("r", runs, info)], png, spec)
+    assert png.read_bytes()[:8] == PNG_MAGIC
