@@ -39,6 +39,17 @@ def _register():
     cli.add_command(validate.validate)
     cli.add_command(params.params)
     cli.add_command(protocols.protocols)
+    cli.add_command(__import__("gsh_lab.cli.envelope", fromlist=["envelope"]).envelope)
+    cli.add_command(__import__("gsh_lab.cli.sweep", fromlist=["sweep"]).sweep)
+    from gsh_lab.cli import export, figures, plot
+
+    cli.add_command(plot.plot)
+    cli.add_command(export.export)
+    cli.add_command(figures.figures)
+    from gsh_lab.cli import compare_data, fit
+
+    cli.add_command(compare_data.compare)  # measured curves (not --compare-levels)
+    cli.add_command(fit.fit)
 
 
 _register()

@@ -1,0 +1,347 @@
+"""One run of a sweep, as a worker executes it: protocol -> scene -> result -> tree.
+
+A worker gets a :class:`SweepPlan` once (a process pool's initializer, or a Dask
+scatter) and then chunks of run indices. Each run applies its values to the base
+protocol data (already parsed from YAML once), validates it with the protocol parser,
+builds the scene (with the parameter set the worker loaded once), runs every sample, and
+records the result with :func:`gsh_lab.result.hdf5.write_result_group` into an
+in-memory :class:`~gsh_lab.sweep.tree.Node` -- the run's HDF5 tree. For the per-run
+layout the worker also encodes that tree as an HDF5 file image (so the HDF5 encoding
+runs in parallel in the workers); for the packed layout the parent stores the trees of
+all runs column-wise at the end (:mod:`gsh_lab.sweep.tree`).
+
+A run that cannot be built (the protocol parser or the scene checks refuse the
+combination of values: e.g. a void ratio outside the elastic window at that stress)
+is recorded as ``invalid`` with the one-line reason; an unexpected exception as
+``error``; neither stops the sweep.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gsh_lab.errors import InputError
+from gsh_lab.sweep.tree import Node, encode_image
+
+#: run status in the sweep's summary (``ok`` and ``breakdown`` as for ``gsh-lab run``)
+OK, BREAKDOWN, INVALID, ERROR = "ok", "breakdown", "invalid", "error"
+#: storage layouts of a sweep file (docs/sweep.md)
+PER_RUN, PACKED = "per-run", "packed"
+LAYOUTS = (PER_RUN, PACKED)
+JOURNAL_FORMAT = "gsh-lab sweep journal"
+
+#: summary metrics of one sample of one run: name -> (unit, description)
+METRICS: dict[str, tuple[str, str]] = {
+    "peak_q": ("Pa", "largest deviator stress q over all stages"),
+    "eps_a_at_peak_q": ("1", "axial log strain at peak_q"),
+    "q_end": ("Pa", "q at the last output point"),
+    "p_end": ("Pa", "mean stress p at the last output point"),
+    "void_ratio_end": ("1", "void ratio at the last output point"),
+    "eps_a_end": ("1", "axial log strain at the last output point"),
+    "eps_v_end": ("1", "volumetric log strain at the last output point"),
+    "critical_state_reached": ("", "1 if the last stage ended on a stationarity condition, or "
+                               "its end slopes |dq/deps_a|/q and |de/deps_a|/e (over the last "
+                               "1 % of axial strain) are below critical_state.below; else 0"),
+    "q_critical": ("Pa", "q at the end if the critical state was reached, else NaN"),
+    "p_critical": ("Pa", "p at the end if the critical state was reached, else NaN"),
+    "void_ratio_critical": ("1", "void ratio at the end if the critical state was reached, "
+                            "else NaN"),
+    "stress_ratio_critical": ("1", "q/p at the end if the critical state was reached, else NaN"),
+    "solve_time": ("s", "wall time of the sample's solve (all its stages, outputs included)"),
+}
+
+
+@dataclass
+class SweepPlan:
+    """What every worker needs: the sweep and every run's values (computed once)."""
+
+    spec: object  # gsh_lab.sweep.spec.SweepSpec
+    values: list[dict]  # per run index: {key: protocol value}
+    command: str = ""
+    token: str = ""  # identifies the plan (Dask keys, worker caches)
+    layout: str = PER_RUN
+
+    def run_id(self, index: int) -> str:
+        return self.spec.run_id(index)
+
+
+@dataclass
+class RunOutcome:
+    index: int
+    run_id: str
+    status: str
+    reason: str
+    rows: list  # the run's summary rows (one per sample, see METRICS)
+    tree: Node | None = None  # the run's HDF5 tree (packed layout)
+    image: bytes | None = None  # the tree as an HDF5 file image (per-run layout)
+    timing: dict = field(default_factory=dict)  # seconds: build, solve, record, encode
+
+
+# --- a parameter set per worker, loaded once ---------------------------------------------
+
+_PARAMETER_SETS: dict = {}
+_CACHE_LOCK = threading.Lock()
+
+
+def parameter_set_for(plan: SweepPlan, protocol):
+    """The protocol's parameter set, loaded once per process and plan (``None`` if it
+    cannot be loaded: ``build_scene`` then reports the error with the key path).
+
+    ``load_parameter_set`` reads and parses YAML (milliseconds, as long as a solve);
+    every run of a sweep usually names the same set, so a worker keeps the parsed
+    :class:`~gsh_lab.material.parameters.ParameterSet` (immutable: overrides make
+    copies) and hands it to ``build_scene``. The cache holds one plan's sets: a new
+    plan (another sweep in the same Dask worker) empties it.
+    """
+    from gsh_lab.material.parameters import load_parameter_set
+
+    mat = protocol.material
+    key = (plan.token, str(mat.parameter_set), str(mat.base_dir))
+    found = _PARAMETER_SETS.get(key)
+    if found is None:
+        try:
+            found = load_parameter_set(mat.parameter_set, mat.base_dir)
+        except InputError:
+            return None
+        with _CACHE_LOCK:
+            if any(k[0] != plan.token for k in _PARAMETER_SETS):
+                _PARAMETER_SETS.clear()
+            _PARAMETER_SETS[key] = found
+    return found
+
+
+# --- one run -----------------------------------------------------------------------------
+
+def protocol_text(data: dict) -> str:
+    """The run's protocol as text: JSON, which is YAML (the protocol parser reads it back).
+
+    ``yaml.dump`` would read more like the base file but costs about 1 ms per run, a
+    large part of a fast solve; ``json.dumps`` costs about 20 us. Comments of the base
+    protocol are in the sweep file's ``protocol_text`` attribute.
+    """
+    return json.dumps(data, indent=1, ensure_ascii=False)
+
+
+def execute(plan: SweepPlan, index: int) -> RunOutcome:
+    """Run ``index`` of the plan; never raises for a bad combination or a breakdown."""
+    from gsh_lab.lab import RunResult, run_sample
+    from gsh_lab.protocol.parse import parse_protocol_data
+    from gsh_lab.scene.build import build_scene
+
+    spec = plan.spec
+    run_id = plan.run_id(index)
+    values = plan.values[index]
+    timing = {}
+    t0 = time.perf_counter()
+    result, status, reason, times = None, OK, "", []
+    try:
+        data = spec.protocol_for(values)
+        prot = parse_protocol_data(data, protocol_text(data), spec.protocol_path.name,
+                                   spec.protocol_path.parent)
+        scene = build_scene(prot, parameter_set=parameter_set_for(plan, prot))
+        timing["build"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        samples = []
+        for sample_plan in scene.samples:
+            ts = time.perf_counter()
+            samples.append(run_sample(scene, sample_plan))
+            times.append(time.perf_counter() - ts)
+        result = RunResult(scene, samples, time.perf_counter() - t1)
+        timing["solve"] = result.wall_time
+        if not result.ok:
+            status = BREAKDOWN
+            reason = "; ".join(
+                f"{s.plan.spec.name}/{st.spec.name}: {st.status}: {st.message}"
+                for s in samples for st in s.stages if not st.ok and st.status != "skipped")
+    except InputError as exc:
+        status, reason = INVALID, exc.one_line()
+    except Exception as exc:  # a safety net: one broken run must not stop the sweep
+        status, reason = ERROR, f"{type(exc).__name__}: {exc}"
+        result = None
+    t2 = time.perf_counter()
+    rows = summary_rows(spec, result, times)
+    tree = record(plan, index, status, reason, result, rows)
+    t3 = time.perf_counter()
+    timing["record"] = t3 - t2
+    outcome = RunOutcome(index, run_id, status, reason, rows, tree=tree, timing=timing)
+    if plan.layout == PER_RUN:
+        outcome.image = encode_image(tree, f"gsh-lab-sweep-run-{plan.token}-{run_id}")
+        outcome.tree = None
+        timing["encode"] = time.perf_counter() - t3
+    return outcome
+
+
+def execute_chunk(plan: SweepPlan, indices: list[int]) -> list[RunOutcome] | bytes:
+    """Run several indices (one task of a worker: fewer round trips than one per run).
+
+    Per-run layout: the outcomes (each with its HDF5 image). Packed: the chunk's journal
+    entry, pickled here in the worker (:func:`chunk_entry`): the parent writes these
+    bytes to the journal as they are and unpickles them once.
+    """
+    outcomes = [execute(plan, i) for i in indices]
+    return outcomes if plan.layout == PER_RUN else chunk_entry(plan, outcomes)
+
+
+def chunk_entry(plan: SweepPlan, outcomes: list[RunOutcome]) -> bytes:
+    """A packed journal entry: the pickled outcomes of a chunk, with the plan's token."""
+    import pickle
+
+    return pickle.dumps({"format": JOURNAL_FORMAT, "token": plan.token,
+                         "outcomes": outcomes}, protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def summary_rows(spec, result, times) -> list[dict]:
+    """One row of :data:`METRICS` per sample (NaN where there is no result)."""
+    if result is None:
+        names = list(spec.protocol_data["samples"])
+        return [{"sample": n, **dict.fromkeys(METRICS, math.nan)} for n in names]
+    return [{"sample": s.plan.spec.name, **sample_metrics(s, t, spec.critical_state_below)}
+            for s, t in zip(result.samples, times)]
+
+
+def sample_metrics(sample, solve_time: float, below: float) -> dict[str, float]:
+    """The summary metrics of one sample (see :data:`METRICS`)."""
+    out = dict.fromkeys(METRICS, math.nan)
+    out["solve_time"] = solve_time
+    stages = [st for st in sample.stages if st.data and len(st.data.get("q", ())) > 0]
+    if not stages:
+        return out
+    cat = {k: np.concatenate([st.data[k] for st in stages])
+           for k in ("q", "p", "eps_a", "eps_v", "void_ratio")}
+    i = int(np.argmax(cat["q"]))
+    out["peak_q"], out["eps_a_at_peak_q"] = float(cat["q"][i]), float(cat["eps_a"][i])
+    for k in ("q", "p", "void_ratio", "eps_a", "eps_v"):
+        out[f"{k}_end"] = float(cat[k][-1])
+    last = stages[-1]
+    reached = last.event == "until_stationary"
+    if not reached:
+        from gsh_lab.sweep.spec import CRITICAL_STATE_WINDOW
+
+        ea, q, e = last.data["eps_a"], last.data["q"], last.data["void_ratio"]
+        j = int(np.searchsorted(ea, ea[-1] - CRITICAL_STATE_WINDOW)) if ea[-1] > ea[0] else -1
+        if 0 <= j < len(ea) - 1 and ea[-1] - ea[j] > 0.0 and q[-1] != 0.0:
+            d = ea[-1] - ea[j]
+            reached = bool(abs((q[-1] - q[j]) / d / q[-1]) < below
+                           and abs((e[-1] - e[j]) / d / e[-1]) < below)
+    out["critical_state_reached"] = 1.0 if reached else 0.0
+    if reached:
+        out["q_critical"], out["p_critical"] = out["q_end"], out["p_end"]
+        out["void_ratio_critical"] = out["void_ratio_end"]
+        out["stress_ratio_critical"] = out["q_end"] / out["p_end"]
+    return out
+
+
+def _json(obj) -> str:
+    return json.dumps(obj, sort_keys=True, default=str)
+
+
+def record(plan: SweepPlan, index: int, status: str, reason: str, result, rows) -> Node:
+    """The run's tree: :func:`write_result_group`'s layout of a result file's root (if
+    there is a result) plus the run's sweep attributes (``run_id``, ``run_index``,
+    ``sweep_status``, ``sweep_reason``, ``sweep_values``, ``summary``)."""
+    from gsh_lab.result.hdf5 import write_result_group
+
+    run_id = plan.run_id(index)
+    node = Node()
+    if result is not None:
+        write_result_group(node, result, command=[plan.command, f"(run {run_id})"])
+    else:
+        node.attrs["status"] = status
+    node.attrs["run_id"] = run_id
+    node.attrs["run_index"] = index
+    node.attrs["sweep_status"] = status
+    node.attrs["sweep_reason"] = reason
+    node.attrs["sweep_values"] = _json(plan.values[index])
+    node.attrs["summary"] = json.dumps(rows, sort_keys=True)
+    _share(plan, node)
+    return node
+
+
+_SHARED: dict = {}  # (plan token, what) -> an object equal parts of several runs share
+
+
+def _share(plan: SweepPlan, node: Node) -> None:
+    """Let equal parts of this worker's runs be one object (in place): the groups
+    ``parameters``, ``model`` and ``solver`` (the same in most sweeps) and the datasets'
+    attribute dicts (units and description). Values are unchanged; a chunk's pickle then
+    holds each shared part once, and the packed writer sees equal values by identity."""
+    if any(k[0] != plan.token for k in _SHARED):
+        _SHARED.clear()
+    for name in ("parameters", "model", "solver"):
+        part = node.groups.get(name)
+        if part is None:
+            continue
+        key = (plan.token, name)
+        seen = _SHARED.get(key)
+        if seen is not None and seen == part:
+            node.groups[name] = seen
+        else:
+            _SHARED[key] = part
+    for sample in node.groups.get("runs", Node()).groups.values():
+        for stage in sample.groups.get("stages", Node()).groups.values():
+            for ds in stage.datasets.values():
+                if all(type(v) is str for v in ds.attrs.values()):
+                    key = (plan.token, "dataset attrs", tuple(ds.attrs.items()))
+                    ds.attrs = _SHARED.setdefault(key, ds.attrs)
+
+
+def error_outcome(plan: SweepPlan, index: int, reason: str) -> RunOutcome:
+    """The outcome of a run whose worker was lost (Dask)."""
+    rows = summary_rows(plan.spec, None, [])
+    tree = record(plan, index, ERROR, reason, None, rows)
+    out = RunOutcome(index, plan.run_id(index), ERROR, reason, rows, tree=tree)
+    if plan.layout == PER_RUN:
+        out.image, out.tree = encode_image(tree, f"gsh-lab-sweep-err-{plan.token}-{index}"), None
+    return out
+
+
+def warm_up(plan: SweepPlan, index: int) -> None:
+    """Import what a run needs and load its parameter set, in the parent before the
+    worker processes are forked: they inherit both instead of each paying for them in
+    its first run (about a second of imports). Builds run ``index``'s scene (no solve);
+    a run that cannot be built is left to the worker to report."""
+    import gsh_lab.lab  # noqa: F401  (the solver, scipy)
+    import gsh_lab.result.hdf5  # noqa: F401
+    from gsh_lab.protocol.parse import parse_protocol_data
+    from gsh_lab.scene.build import build_scene
+
+    if plan.layout == PER_RUN:
+        import h5py  # noqa: F401
+    spec = plan.spec
+    try:
+        data = spec.protocol_for(plan.values[index])
+        prot = parse_protocol_data(data, protocol_text(data), spec.protocol_path.name,
+                                   spec.protocol_path.parent)
+        build_scene(prot, parameter_set=parameter_set_for(plan, prot))
+    except Exception:  # noqa: BLE001 -- the worker runs it again and records why
+        pass
+
+
+# --- worker-side state (process pool) ------------------------------------------------------
+
+_PLAN: SweepPlan | None = None
+
+
+def init_worker(plan: SweepPlan) -> None:
+    """Process-pool initializer: keep the plan, leave Ctrl-C to the parent (which cancels
+    the pool and keeps the journal)."""
+    import signal
+
+    global _PLAN
+    _PLAN = plan
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def execute_chunk_in_worker(indices: list[int]) -> list[RunOutcome] | bytes:
+    return execute_chunk(_PLAN, indices)
+
+
+def execute_dask_chunk(plan: SweepPlan, indices: list[int]) -> list[RunOutcome] | bytes:
+    """Dask task: the plan is scattered once; parameter sets are kept per worker."""
+    return execute_chunk(plan, indices)

@@ -1,0 +1,648 @@
+"""Sweeps (library): expansion, validation, failed runs, resume, the Dask path, the layout."""
+
+import json
+import math
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from gsh_lab.errors import InputError
+from gsh_lab.lab import run_scene
+from gsh_lab.protocol.parse import load_protocol, parse_protocol_text
+from gsh_lab.result.hdf5 import read_result, read_result_group, write_result
+from gsh_lab.scene.build import build_scene
+from gsh_lab.sweep import SweepInterrupted, read_summary, run_sweep
+from gsh_lab.sweep.execute import journal_dir
+from gsh_lab.sweep.spec import load_sweep, unit_design
+
+#: a cheap drained triaxial: set I, one sample, 5 % axial strain, loose tolerance
+FAST = """\
+protocol: drained_triaxial
+samples: [dense]
+set:
+  solver.rtol: 1e-3
+  stages[0].output.points: 11
+  stages[0].until[0].rises_to: 5 %
+"""
+
+
+def write_sweep(tmp_path: Path, body: str, name: str = "s.yaml", head: str = FAST) -> Path:
+    p = tmp_path / name
+    p.write_text(head + body)
+    return p
+
+
+def grid(tmp_path, e=(0.75, 0.85), s="{from: 300 kPa, to: 900 kPa, num: 2, scale: log}"):
+    return write_sweep(tmp_path, f"design: grid\nvary:\n"
+                                 f"  samples.dense.density.void_ratio: {list(e)}\n"
+                                 f"  samples.dense.stress.isotropic: {s}\n")
+
+
+# --- expansion -------------------------------------------------------------------------
+
+def test_grid_is_the_cartesian_product_in_order(tmp_path):
+    spec = load_sweep(write_sweep(tmp_path, """design: grid
+vary:
+  samples.dense.density.void_ratio: [0.75, 0.8, 0.85]
+  samples.dense.stress.isotropic: {from: 200 kPa, to: 800 kPa, num: 3, scale: log}
+  parameters.B0: [1.5 GPa, 2 GPa]
+"""))
+    assert spec.n_runs == 3 * 3 * 2
+    values = spec.design_values()
+    assert len(values) == 18
+    assert [v["samples.dense.density.void_ratio"] for v in values[::6]] == [0.75, 0.8, 0.85]
+    assert [v["parameters.B0"] for v in values[:2]] == ["1.5 GPa", "2 GPa"]  # last key fastest
+    stresses = sorted({float(v["samples.dense.stress.isotropic"].split()[0]) for v in values})
+    # log scale: a geometric progression, the bounds exactly
+    assert stresses[0] == 2e5 and stresses[-1] == 8e5
+    assert stresses[1] == pytest.approx(4e5, rel=1e-12)
+
+
+def test_list_design_zips(tmp_path):
+    spec = load_sweep(write_sweep(tmp_path, """design: list
+vary:
+  samples.dense.density.void_ratio: [0.75, 0.8]
+  samples.dense.stress.isotropic: [300 kPa, 600 kPa]
+"""))
+    assert spec.design_values() == [
+        {"samples.dense.density.void_ratio": 0.75, "samples.dense.stress.isotropic": "300 kPa"},
+        {"samples.dense.density.void_ratio": 0.8, "samples.dense.stress.isotropic": "600 kPa"},
+    ]
+
+
+LHS = """design: {design}
+runs: {runs}
+seed: {seed}
+vary:
+  samples.dense.density.void_ratio: {{from: 0.70, to: 0.95}}
+  samples.dense.stress.isotropic: {{from: 100 kPa, to: 10 MPa, scale: log}}
+  stages[0].control.axial.strain_rate: {{from: 1e-4 /s, to: 1e-2 /s}}
+"""
+
+
+def _columns(spec):
+    vals = spec.design_values()
+    e = np.array([v["samples.dense.density.void_ratio"] for v in vals], dtype=float)
+    s = np.array([float(v["samples.dense.stress.isotropic"].removesuffix(" Pa")) for v in vals])
+    r = np.array([float(v["stages[0].control.axial.strain_rate"].removesuffix(" /s"))
+                  for v in vals])
+    return e, s, r
+
+
+def test_latin_hypercube_is_seeded_and_stratified(tmp_path):
+    n = 97
+    a = load_sweep(write_sweep(tmp_path, LHS.format(design="latin_hypercube", runs=n, seed=3)))
+    b = load_sweep(write_sweep(tmp_path, LHS.format(design="latin_hypercube", runs=n, seed=3),
+                               "b.yaml"))
+    c = load_sweep(write_sweep(tmp_path, LHS.format(design="latin_hypercube", runs=n, seed=4),
+                               "c.yaml"))
+    assert a.design_values() == b.design_values()
+    assert a.design_values() != c.design_values()
+    e, s, r = _columns(a)
+    # exactly one sample per stratum per dimension (linear, log and linear scales)
+    strata = [
+        np.floor((e - 0.70) / 0.25 * n),
+        np.floor(np.log(s / 1e5) / math.log(100.0) * n),
+        np.floor((r - 1e-4) / (1e-2 - 1e-4) * n),
+    ]
+    for k in strata:
+        assert sorted(k.astype(int).tolist()) == list(range(n))
+    # --seed on the command line takes precedence over the file's
+    d = load_sweep(write_sweep(tmp_path, LHS.format(design="latin_hypercube", runs=n, seed=4),
+                               "d.yaml"), seed=3)
+    assert d.design_values() == a.design_values()
+
+
+def test_random_design_is_seeded_and_within_bounds(tmp_path):
+    a = load_sweep(write_sweep(tmp_path, LHS.format(design="random", runs=200, seed=1)))
+    b = load_sweep(write_sweep(tmp_path, LHS.format(design="random", runs=200, seed=1), "b.yaml"))
+    assert a.design_values() == b.design_values()
+    e, s, r = _columns(a)
+    assert e.min() >= 0.70 and e.max() <= 0.95
+    assert s.min() >= 1e5 and s.max() <= 1e7
+    # log scale: log(s) is uniform, so about half the samples lie below the geometric mean
+    # 1 MPa (a linear scale would put about 9 % there)
+    assert 0.35 < np.mean(s < 1e6) < 0.65
+
+
+def test_unit_design_lhs_strata_in_unit_cube():
+    u = unit_design("latin_hypercube", 64, 5, seed=11)
+    assert u.shape == (64, 5) and (u >= 0).all() and (u < 1).all()
+    for j in range(5):
+        assert sorted(np.floor(u[:, j] * 64).astype(int).tolist()) == list(range(64))
+
+
+# --- bad input ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("body, where, says", [
+    ("design: grid\nvary:\n  samples.dense.densty.void_ratio: [0.8]\n",
+     "vary.samples.dense.densty.void_ratio", "did you mean 'density'"),
+    ("design: grid\nvary:\n  samples.dense.stress.isotropic: {from: 1 kpa, to: 2 kPa, num: 2}\n",
+     "vary.samples.dense.stress.isotropic.from", "unknown unit 'kpa'"),
+    ("design: grid\nvary:\n  samples.dense.stress.isotropic: {from: 2 kPa, to: 1 kPa, num: 2}\n",
+     "vary.samples.dense.stress.isotropic", "'from' must be below 'to'"),
+    ("design: random\nruns: 3\nvary:\n  samples.dense.density.void_ratio: "
+     "{from: -0.1, to: 0.9, scale: log}\n",
+     "vary.samples.dense.density.void_ratio", "a log scale needs positive bounds"),
+    ("design: grid\nvary:\n  samples.dense.density.void_ratio: [0.8, -0.5]\n",
+     "vary.samples.dense.density.void_ratio", "value -0.5: void ratio must be positive"),
+    ("design: grid\nvary:\n  samples.dense.stress.isotropic: [300 kPa, 300]\n",
+     "vary.samples.dense.stress.isotropic", "value 300"),
+    ("design: grid\nvary:\n  parameters.B00: [1 GPa]\n", "vary.parameters.B00", "B00"),
+    ("design: grid\nvary:\n  parameters.B0: [1 kPa/s]\n", "vary.parameters.B0", "value"),
+    ("design: latin_hypercube\nvary:\n  samples.dense.density.void_ratio: {from: 0.7, to: 0.9}\n",
+     "s.yaml: design 'latin_hypercube' needs 'runs'", ""),
+    ("design: list\nvary:\n  samples.dense.density.void_ratio: [0.7, 0.8]\n"
+     "  samples.dense.stress.isotropic: [300 kPa]\n", "vary", "the same length"),
+    ("design: grid\nvary:\n  stages[3].control.axial.strain_rate: [1e-4 /s]\n",
+     "vary.stages[3].control.axial.strain_rate", "has 1 entries"),
+    ("design: grid\nvary:\n  samples.loose.stress.isotropic: [1 MPa]\n",
+     "vary.samples.loose.stress.isotropic", "no 'samples.loose'"),
+    ("design: gird\nvary: {}\n", "design", "unknown design 'gird'"),
+    ("design: grid\nvary:\n  samples.dense.density.void_ratio: [0.8]\nsed: 3\n", "sed",
+     "did you mean 'seed'"),
+    ("design: grid\nvary:\n  samples.dense.density.void_ratio: [0.8]\n"
+     "  samples.dense.density.void_ratio: [0.9]\n", "line", "duplicate key"),
+])
+def test_bad_sweep_input_is_one_line_with_key_path(tmp_path, body, where, says):
+    with pytest.raises(InputError) as info:
+        load_sweep(write_sweep(tmp_path, body))
+    msg = info.value.one_line()
+    assert "\n" not in msg
+    assert msg.startswith("s.yaml: ")
+    assert where in msg and says in msg, msg
+
+
+def test_bad_base_protocol_and_set(tmp_path):
+    with pytest.raises(InputError, match=r"^s\.yaml: protocol: no such protocol file"):
+        load_sweep(write_sweep(tmp_path, "design: grid\nvary: {solver.rtol: [1e-3]}\n",
+                               head="protocol: no_such_protocol\n"))
+    with pytest.raises(InputError, match=r"^s\.yaml: samples\[0\]: the base protocol has no "
+                                         r"sample 'medium'"):
+        load_sweep(write_sweep(tmp_path, "design: grid\nvary: {solver.rtol: [1e-3]}\n",
+                               head="protocol: drained_triaxial\nsamples: [medium]\n"))
+    with pytest.raises(InputError, match=r"^s\.yaml: set: the base protocol with set: "
+                                         r"drained_triaxial\.yaml: solver\.rtol"):
+        load_sweep(write_sweep(tmp_path, "design: grid\nvary: {solver.method: [LSODA]}\n",
+                               head="protocol: drained_triaxial\nset: {solver.rtol: 2}\n"))
+
+
+# --- running -------------------------------------------------------------------------------
+
+def _same(x, y) -> bool:
+    """Equal values, NaN equal to NaN."""
+    x, y = np.asarray(x), np.asarray(y)
+    if x.dtype.kind == "f" and y.dtype.kind == "f":
+        return np.array_equal(x, y, equal_nan=True)
+    return np.array_equal(x, y)
+
+
+def _runs_equal(a: Path, b: Path) -> None:
+    """Every run of the two sweep files holds the same data (timings aside)."""
+    skip = {"created", "wall_time", "command"}
+    with h5py.File(a) as fa, h5py.File(b) as fb:
+        assert sorted(fa["runs"]) == sorted(fb["runs"])
+        for rid in fa["runs"]:
+            ra, rb = fa["runs"][rid], fb["runs"][rid]
+            attrs_a = {k: v for k, v in ra.attrs.items() if k not in skip}
+            attrs_b = {k: v for k, v in rb.attrs.items() if k not in skip}
+            sa, sb = json.loads(attrs_a.pop("summary")), json.loads(attrs_b.pop("summary"))
+            for x, y in zip(sa, sb):
+                x.pop("solve_time"), y.pop("solve_time")
+            assert sa == sb
+            assert attrs_a.keys() == attrs_b.keys()
+            for k in attrs_a:
+                assert _same(attrs_a[k], attrs_b[k]), (rid, k)
+            assert sorted(ra) == sorted(rb)
+            for group in ("parameters", "model", "solver"):
+                if group in ra:
+                    ga, gb = dict(ra[group].attrs), dict(rb[group].attrs)
+                    assert ga.keys() == gb.keys()
+                    assert all(_same(ga[k], gb[k]) for k in ga), (rid, group)
+            if "runs" in ra:
+                da, db = read_result_group(ra), read_result_group(rb)
+                assert da.keys() == db.keys()
+                for sample in da:
+                    assert len(da[sample]) == len(db[sample])
+                    for (na, aa, xa), (nb, ab, xb) in zip(da[sample], db[sample]):
+                        assert na == nb
+                        aa, ab = ({k: v for k, v in x.items() if k != "wall_time"}
+                                  for x in (aa, ab))
+                        assert aa.keys() == ab.keys()
+                        for k in aa:
+                            assert _same(aa[k], ab[k]), (rid, na, k)
+                        assert xa.keys() == xb.keys()
+                        for k in xa:
+                            assert np.array_equal(xa[k], xb[k]), (rid, na, k)
+        ta, tb = fa["summary"][()], fb["summary"][()]
+        names = [n for n in ta.dtype.names if n != "solve_time"]
+        for n in names:
+            assert np.array_equal(ta[n], tb[n], equal_nan=ta[n].dtype.kind == "f"), n
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """An uninterrupted 4-run grid, in this process."""
+    d = tmp_path_factory.mktemp("ref")
+    sweep = grid(d)
+    out = d / "ref.h5"
+    report = run_sweep(load_sweep(sweep), out, workers=1)
+    return sweep, out, report
+
+
+def test_sweep_file_layout_and_summary(reference):
+    sweep, out, report = reference
+    assert report.n_runs == 4 and report.counts == {"ok": 4} and report.ok
+    assert not journal_dir(out).exists()
+    with h5py.File(out) as f:
+        assert f.attrs["format"] == "gsh-lab sweep"
+        assert f.attrs["sweep_text"] == sweep.read_text()
+        assert f.attrs["seed"] == 0 and f.attrs["n_runs"] == 4
+        assert json.loads(f.attrs["keys"]) == ["samples.dense.density.void_ratio",
+                                               "samples.dense.stress.isotropic"]
+        assert sorted(f["runs"]) == ["0000", "0001", "0002", "0003"]
+        units = json.loads(f["summary"].attrs["units"])
+        assert units["samples.dense.stress.isotropic"] == "Pa" and units["peak_q"] == "Pa"
+        for rid in f["runs"]:
+            run = f["runs"][rid]
+            values = json.loads(run.attrs["sweep_values"])
+            # the values reached the sample: its initial state, recorded by the run itself
+            rg = run["runs/dense"]
+            e0 = values["samples.dense.density.void_ratio"]
+            s0 = float(values["samples.dense.stress.isotropic"].split()[0])
+            assert rg.attrs["void_ratio0"] == pytest.approx(e0, rel=1e-12)
+            assert np.allclose(rg.attrs["stress0"], s0, rtol=1e-12)
+            assert run["solver"].attrs["rtol"] == 1e-3
+    s = read_summary(out)
+    assert list(s["run_id"]) == ["0000", "0001", "0002", "0003"]
+    assert list(s["status"]) == ["ok"] * 4
+    assert np.allclose(s["samples.dense.density.void_ratio"], [0.75, 0.75, 0.85, 0.85])
+    assert np.allclose(s["samples.dense.stress.isotropic"], [3e5, 9e5, 3e5, 9e5], rtol=1e-12)
+    with h5py.File(out) as f:
+        for i, rid in enumerate(s["run_id"]):
+            st = f["runs"][rid]["runs/dense/stages/00_shear"]
+            q, ea, e = st["q"][()], st["eps_a"][()], st["void_ratio"][()]
+            assert s["peak_q"][i] == q.max() and s["eps_a_at_peak_q"][i] == ea[q.argmax()]
+            assert s["q_end"][i] == q[-1] and s["void_ratio_end"][i] == e[-1]
+            assert s["eps_a_end"][i] == pytest.approx(0.05, rel=1e-9)
+            assert s["solve_time"][i] > 0
+    # 5 % axial strain: far from the critical state
+    assert (s["critical_state_reached"] == 0).all() and np.isnan(s["q_critical"]).all()
+
+
+def test_a_run_has_the_layout_of_gsh_lab_run(reference, tmp_path):
+    """Run 0 equals the same protocol run standalone and written by write_result."""
+    sweep, out, _ = reference
+    with h5py.File(out) as f:
+        run = f["runs/0000"]
+        text = run.attrs["protocol_text"]
+        swept = read_result_group(run)
+        groups = sorted(run)
+    prot = parse_protocol_text(text, "drained_triaxial.yaml",
+                               load_protocol("drained_triaxial").material.base_dir)
+    single = tmp_path / "single.h5"
+    write_result(single, run_scene(build_scene(prot)))
+    alone = read_result(single)
+    with h5py.File(single) as f:
+        assert sorted(f) == groups
+    assert alone.keys() == swept.keys() == {"dense"}
+    (na, aa, xa), = alone["dense"]
+    (nb, ab, xb), = swept["dense"]
+    assert na == nb and xa.keys() == xb.keys() and aa.keys() == ab.keys()
+    for k in xa:
+        assert np.array_equal(xa[k], xb[k]), k
+
+
+def test_failed_runs_are_recorded_and_do_not_stop_the_sweep(tmp_path):
+    # e = 1.2 lies outside set I's elastic window (0.677, 1.028): invalid, with the reason
+    sweep = grid(tmp_path, e=(1.2, 0.8), s="[500 kPa]")
+    out = tmp_path / "f.h5"
+    report = run_sweep(load_sweep(sweep), out, workers=1)
+    assert report.counts == {"invalid": 1, "ok": 1} and not report.ok
+    s = read_summary(out)
+    assert list(s["status"]) == ["invalid", "ok"]
+    assert "outside the elastic window" in s["reason"][0]
+    assert "samples.dense.density.void_ratio" in s["reason"][0]
+    assert np.isnan(s["peak_q"][0]) and s["peak_q"][1] > 0
+    with h5py.File(out) as f:
+        assert f.attrs["status"] == "breakdown" and f.attrs["n_invalid"] == 1
+        assert f["runs/0000"].attrs["sweep_status"] == "invalid"
+        assert "runs" not in f["runs/0000"] and "runs" in f["runs/0001"]
+
+
+def test_breakdown_runs_keep_their_results(tmp_path):
+    # set I at 100 kPa: no elastically stable critical state; the dense sample stops
+    sweep = write_sweep(tmp_path, "design: list\nvary:\n  samples.dense.stress.isotropic: "
+                                  "[100 kPa]\n", head=FAST.replace("5 %", "25 %"))
+    out = tmp_path / "b.h5"
+    report = run_sweep(load_sweep(sweep), out, workers=1)
+    assert report.counts == {"breakdown": 1}
+    s = read_summary(out)
+    assert s["status"][0] == "breakdown" and "dense/shear: stopped" in s["reason"][0]
+    assert s["eps_a_end"][0] < 0.25 and s["peak_q"][0] > 0
+
+
+def test_refuses_to_overwrite(reference, tmp_path):
+    sweep, _, _ = reference
+    out = tmp_path / "o.h5"
+    out.write_bytes(b"keep me")
+    with pytest.raises(InputError, match="output exists; pass --overwrite"):
+        run_sweep(load_sweep(sweep), out, workers=1)
+    assert out.read_bytes() == b"keep me"
+    run_sweep(load_sweep(sweep), out, workers=1, overwrite=True)
+    assert h5py.is_hdf5(out)
+
+
+def test_resume_after_interruption_equals_uninterrupted(reference, tmp_path):
+    sweep, ref, _ = reference
+    out = tmp_path / "r.h5"
+    spec = load_sweep(sweep)
+    with pytest.raises(SweepInterrupted):
+        run_sweep(spec, out, workers=1, stop_after=2)
+    jdir = journal_dir(out)
+    assert not out.exists() and sorted(p.name for p in jdir.glob("[0-9]*.h5")) == ["0000.h5",
+                                                                            "0001.h5"]
+    assert not (jdir / ".partial.h5").exists()  # the partial output was removed
+    assert [p.name for p in tmp_path.iterdir()] == ["r.h5.journal"]
+    # without --resume the journal is not silently discarded
+    with pytest.raises(InputError, match="interrupted sweep: pass --resume"):
+        run_sweep(spec, out, workers=1)
+    # a broken entry (an OS crash mid-write) and a leftover temporary file: run again
+    (jdir / "0001.h5").write_bytes(b"\x89HDF truncated")
+    (jdir / ".0002.h5.xyz.tmp").write_bytes(b"partial")
+    report = run_sweep(spec, out, workers=1, resume=True)
+    assert report.resumed == 1 and report.ran == 3  # 0000 kept; 0001, 0002, 0003 run
+    assert not jdir.exists()  # removed once the file is complete
+    _runs_equal(ref, out)
+
+
+def test_resume_refuses_a_different_sweep(reference, tmp_path):
+    sweep, _, _ = reference
+    out = tmp_path / "d.h5"
+    with pytest.raises(SweepInterrupted):
+        run_sweep(load_sweep(sweep), out, workers=1, stop_after=1)
+    other = grid(tmp_path, e=(0.75, 0.9))
+    with pytest.raises(InputError, match="belongs to a different sweep"):
+        run_sweep(load_sweep(other), out, workers=1, resume=True)
+
+
+def test_worker_processes_give_the_same_file(reference, tmp_path):
+    sweep, ref, _ = reference
+    out = tmp_path / "p.h5"
+    report = run_sweep(load_sweep(sweep), out, workers=2)
+    assert report.counts == {"ok": 4}
+    _runs_equal(ref, out)
+
+
+def test_dask_local_cluster_gives_the_same_file(reference, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    sweep, ref, _ = reference
+    out = tmp_path / "dask.h5"
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        report = run_sweep(load_sweep(sweep), out, client=client)
+    assert report.counts == {"ok": 4}
+    _runs_equal(ref, out)
+
+
+@pytest.mark.parametrize("name, n, design", [("grid_drained_triaxial", 6, "grid"),
+                                             ("lhs_drained_triaxial", 1000, "latin_hypercube")])
+def test_shipped_example_sweeps_load(name, n, design):
+    spec = load_sweep(Path(__file__).resolve().parent.parent / "sweeps" / f"{name}.yaml")
+    assert spec.n_runs == n and spec.design == design
+    assert len(spec.design_values()) == n
+    assert list(spec.protocol_data["samples"]) == ["dense"]
+
+
+def test_an_unexpected_exception_is_recorded_as_error(tmp_path, monkeypatch):
+    import gsh_lab.lab as lab
+
+    real = lab.run_sample
+
+    def flaky(scene, plan):
+        if plan.spec.stress[0] > 6e5:
+            raise RuntimeError("boom")
+        return real(scene, plan)
+
+    monkeypatch.setattr(lab, "run_sample", flaky)
+    out = tmp_path / "e.h5"
+    report = run_sweep(load_sweep(grid(tmp_path)), out, workers=1)
+    assert report.counts == {"error": 2, "ok": 2}
+    s = read_summary(out)
+    assert list(s["status"]) == ["ok", "error", "ok", "error"]
+    assert s["reason"][1] == "RuntimeError: boom"
+
+
+# --- the packed layout and the one reader ---------------------------------------------------
+
+from gsh_lab.sweep import read_run  # noqa: E402
+from gsh_lab.sweep.execute import PACKED_FROM, resolve_layout  # noqa: E402
+
+#: timings: the only values that differ between two executions of the same run
+TIMINGS = {"created", "wall_time"}
+
+
+def _untimed(node, skip=()):
+    """The run's node without its timings (in place): ``created``, ``wall_time`` (root
+    and stages) and the summary rows' ``solve_time``; and without the attributes
+    ``skip``."""
+    for k in (TIMINGS | set(skip)) & node.attrs.keys():
+        del node.attrs[k]
+    if "summary" in node.attrs:
+        rows = json.loads(node.attrs["summary"])
+        for r in rows:
+            r.pop("solve_time")
+        node.attrs["summary"] = json.dumps(rows, sort_keys=True)
+    for child in node.groups.values():
+        _untimed(child, skip)
+    return node
+
+
+def same_runs(a: Path, b: Path, skip=()) -> int:
+    """Every run of two sweep files (of either layout) is equal through ``read_run``:
+    every attribute, dataset and dataset attribute, timings (and ``skip``) aside.
+    Returns the count."""
+    with h5py.File(a) as fa, h5py.File(b) as fb:
+        n = int(fa.attrs["n_runs"])
+        assert int(fb.attrs["n_runs"]) == n
+        for i in range(n):
+            ra, rb = _untimed(read_run(fa, i), skip), _untimed(read_run(fb, i), skip)
+            assert ra.attrs["run_index"] == i
+            assert ra == rb, f"run {i} differs"
+    ta, tb = read_summary(a), read_summary(b)
+    assert ta.keys() == tb.keys()
+    for k in ta:
+        if k != "solve_time":
+            assert _same(ta[k], tb[k]), k
+    return n
+
+
+MIXED = """design: list
+vary:
+  samples.dense.density.void_ratio: [1.2, 0.8, 0.8]
+  samples.dense.stress.isotropic: [500 kPa, 100 kPa, 500 kPa]
+  stages[0].output.points: [11, 7, 11]
+"""
+
+
+@pytest.fixture(scope="module")
+def mixed(tmp_path_factory):
+    """One invalid, one breakdown (with fewer output points), one ok run, in both
+    layouts."""
+    d = tmp_path_factory.mktemp("mixed")
+    head = FAST.replace("5 %", "25 %").replace("  stages[0].output.points: 11\n", "")
+    sweep = write_sweep(d, MIXED, head=head)
+    per_run, packed = d / "per_run.h5", d / "packed.h5"
+    r1 = run_sweep(load_sweep(sweep), per_run, workers=1, layout="per-run")
+    r2 = run_sweep(load_sweep(sweep), packed, workers=2, layout="packed", chunk_size=1)
+    assert r1.counts == r2.counts == {"invalid": 1, "breakdown": 1, "ok": 1}
+    return sweep, per_run, packed
+
+
+def test_packed_and_per_run_layouts_hold_the_same_runs(mixed):
+    sweep, per_run, packed = mixed
+    assert same_runs(per_run, packed) == 3
+    with h5py.File(per_run) as f:
+        assert f.attrs["layout"] == "per-run" and "packed" not in f
+        alone = read_result_group(f["runs/0002"])
+    with h5py.File(packed) as f:
+        assert f.attrs["layout"] == "packed" and "runs" not in f
+        assert f.attrs["format_version"] == 2
+        run = read_run(f, "0002")
+    # the reader also gives read_result's structure
+    assert run.result().keys() == alone.keys() == {"dense"}
+    ((name, attrs, data),) = run.result()["dense"]
+    ((name_b, attrs_b, data_b),) = alone["dense"]
+    assert name == name_b and data.keys() == data_b.keys()
+    assert all(np.array_equal(data[k], data_b[k]) for k in data)
+    # the comparison can fail: one changed value is seen
+    other = read_run(packed, 2)
+    other["runs/dense/stages/00_shear/q"].data[3] += 1.0
+    assert _untimed(other) != _untimed(read_run(packed, 2))
+    other = read_run(packed, 2)
+    other["runs/dense"].attrs["void_ratio0"] *= 1.0 + 1e-15
+    assert _untimed(other) != _untimed(read_run(packed, 2))
+    with pytest.raises(KeyError):
+        read_run(packed, "0003")
+
+
+def test_packed_layout_is_column_wise(mixed):
+    _, per_run, packed = mixed
+    with h5py.File(per_run) as f:
+        points = [len(f[f"runs/{r}/runs/dense/stages/00_shear/q"]) for r in ("0001", "0002")]
+        q_ok = f["runs/0002/runs/dense/stages/00_shear/q"][()]
+        units = f["runs/0002/runs/dense/stages/00_shear/q"].attrs["units"]
+    assert points == [7, 11]  # runs with different numbers of points: padded
+    with h5py.File(packed) as f:
+        st = f["packed/runs/dense/stages/00_shear"]
+        assert list(st["_present"][()]) == [0, 1, 1]
+        assert list(st["n_points"][()]) == [0, *points]
+        q = st["q"][()]
+        assert q.shape == (3, 11) and st["stress"].shape == (3, 11, 3, 3)
+        assert st["q"].attrs["units"] == units
+        assert np.isnan(q[0]).all() and np.isnan(q[1, points[0]:]).all()
+        assert not np.isnan(q[1, :points[0]]).any()
+        assert np.array_equal(q[2], q_ok)
+        assert list(st["_attrs/status"].asstr()[()]) == ["", "stopped", "completed"]
+        assert list(f["packed/_attrs/sweep_status"].asstr()[()]) == ["invalid", "breakdown",
+                                                                      "ok"]
+        assert list(f["packed/runs/dense/_present"][()]) == [0, 1, 1]
+        s0 = f["packed/runs/dense/_attrs/stress0"][()]
+        assert s0.shape == (3, 3) and np.isnan(s0[0]).all()
+        assert np.allclose(s0[1:], [[1e5] * 3, [5e5] * 3], rtol=1e-12)
+        # a value the same in every run that has the group is stored once
+        e0 = f["packed/runs/dense/_attrs/void_ratio0"]
+        assert e0.attrs["constant"] == 1 and e0[()] == pytest.approx(0.8, rel=1e-12)
+        assert f["packed/parameters/_attrs/set_text"].attrs["constant"] == 1
+        # the invalid run has only the sweep attributes and 'status'
+        assert list(f["packed/_attrs_present/format"][()]) == [0, 1, 1]
+
+
+def test_packed_resume_after_interruption_equals_uninterrupted(mixed, tmp_path):
+    sweep, per_run, _ = mixed
+    out = tmp_path / "r.h5"
+    spec = load_sweep(sweep)
+    with pytest.raises(SweepInterrupted):
+        run_sweep(spec, out, workers=1, layout="packed", chunk_size=1, stop_after=2)
+    jdir = journal_dir(out)
+    assert sorted(p.name for p in jdir.glob("[0-9]*")) == ["0000+1.pkl", "0001+1.pkl"]
+    assert not out.exists() and not (jdir / ".partial.h5").exists()
+    with pytest.raises(InputError, match=r"in the packed layout: resume with --layout packed"):
+        run_sweep(spec, out, workers=1, layout="per-run", resume=True)
+    (jdir / "0001+1.pkl").write_bytes(b"\x80\x05truncated")  # an OS crash mid-write
+    (jdir / ".0002+1.pkl.xyz.tmp").write_bytes(b"partial")
+    report = run_sweep(spec, out, workers=1, layout="packed", resume=True)
+    assert report.resumed == 1 and report.ran == 2
+    assert not jdir.exists()
+    assert same_runs(per_run, out) == 3
+
+
+def test_packed_dask_gives_the_same_runs(mixed, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    sweep, per_run, _ = mixed
+    out = tmp_path / "dask.h5"
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        report = run_sweep(load_sweep(sweep), out, client=client, layout="packed")
+    assert report.counts == {"invalid": 1, "breakdown": 1, "ok": 1}
+    assert same_runs(per_run, out) == 3
+
+
+def test_per_run_layout_through_the_reader_equals_the_file(reference):
+    """read_run of the per-run layout is the run's HDF5 group, attribute for attribute."""
+    _, ref, _ = reference
+    with h5py.File(ref) as f:
+        run = read_run(f, "0001")
+        g = f["runs/0001"]
+        assert run.attrs.keys() == g.attrs.keys()
+        assert all(_same(run.attrs[k], g.attrs[k]) for k in g.attrs)
+        assert run.groups.keys() == set(g) == {"parameters", "model", "solver", "runs"}
+        st = g["runs/dense/stages/00_shear"]
+        assert np.array_equal(run["runs/dense/stages/00_shear/eps_a"].data, st["eps_a"][()])
+
+
+def test_layout_choice():
+    assert resolve_layout("auto", PACKED_FROM - 1) == "per-run"
+    assert resolve_layout("auto", PACKED_FROM) == "packed"
+    assert resolve_layout("per-run", 10**6) == "per-run"
+    with pytest.raises(InputError, match="unknown layout 'columns'"):
+        resolve_layout("columns", 10)
+
+
+def test_packed_columns_keep_every_type_and_absence(tmp_path):
+    """Odd cases the result writer does not produce today: numpy scalars of other dtypes,
+    an attribute with a different type per run, an attribute some runs lack, datasets of
+    different lengths -- each run reads back from the packed layout exactly as from its
+    own HDF5 group (and through a pickle, as the journal keeps it)."""
+    import pickle
+
+    from gsh_lab.sweep.tree import Node, read_packed, read_tree, write_packed, write_tree
+
+    trees = []
+    for i in range(3):
+        n = Node()
+        n.attrs.update(a=np.int32(i), b=np.float32(0.5), c=[1, 2.5, "x"][i],
+                       d=np.arange(3.0) * i, e="same")
+        if i != 1:
+            n.attrs["f"] = True
+        st = n.create_group("s")
+        st.create_dataset("x", data=np.arange(i + 1.0)).attrs["u"] = "Pa"
+        st.create_dataset("t", data=np.zeros((i + 1, 3, 3)))
+        trees.append(pickle.loads(pickle.dumps(n)))
+    with h5py.File(tmp_path / "u.h5", "w") as f:
+        write_packed(f.create_group("p"), trees)
+        for i, t in enumerate(trees):
+            write_tree(f.create_group(f"r{i}"), t)
+    with h5py.File(tmp_path / "u.h5") as f:
+        assert f["p/_attrs/c"].attrs["encoding"] == "json-tagged"
+        assert list(f["p/_attrs_present/f"][()]) == [1, 0, 1]
+        assert list(f["p/s/n_points"][()]) == [1, 2, 3]
+        for i in range(3):
+            packed, alone = read_packed(f["p"], i), read_tree(f[f"r{i}"])
+            assert packed == alone, i
+            assert type(packed.attrs["c"]) is type(alone.attrs["c"])
+            assert packed.attrs["a"].dtype == np.int32 and ("f" in packed.attrs) == (i != 1)
