@@ -36,6 +36,11 @@ MAX_STAGE_DURATION = 1e9
 #: of its value at the stage start: the rates needed to hold the stress are then ~1/ratio
 #: times the initial ones, i.e. the sample is at its peak (mixed control turns singular)
 SINGULAR_STIFFNESS_RATIO = 1e-3
+#: stability events suspended while an ``unjammed`` sample has not jammed yet (it starts on,
+#: and at first moves outside, the yield surface [2b-3]: that is how it jams)
+UNJAMMED_SUSPENDED = frozenset({"yield_surface", "Delta_vanished", "tension"})
+UNJAMMED_STRESS_CONTROL = ("an unjammed sample holds no stress: it cannot be stress-controlled "
+                           "before it jams")
 
 
 @dataclass
@@ -207,6 +212,7 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
     results: list[StageResult] = []
     failed = False
     settings = scene.protocol.solver
+    jammed, eps_s = plan.spec.preparation != "unjammed", 0.0  # eps_s: shear strain so far
     for index, stage in enumerate(scene.stages):
         if failed:
             results.append(StageResult(stage, index, SKIPPED,
@@ -216,6 +222,11 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
         stress_now = [float(s) for s in kernel.stress(kernel.prepare(y))]
         drives = _drives(stage, stress_now, [-float(a) for a in y[:3]])
         system = ElementSystem(kernel, drives, t, settings.constraint_stabilization, stage.T_a)
+        if not jammed and system.S:
+            results.append(StageResult(stage, index, STOPPED, UNJAMMED_STRESS_CONTROL,
+                                       "unjammed_stress_control"))
+            failed = True
+            continue
         if system.residual(t, y) > max(1e-6, 10.0 * scene.rtol):
             results.append(StageResult(
                 stage, index, STOPPED,
@@ -235,7 +246,7 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
         events = [
             Event(b.name, (lambda t_, y_, f=b.function: f(list(map(float, y_)))), -1,
                   "breakdown", b.reason)
-            for b in breakdown + stage_breakdown
+            for b in breakdown + stage_breakdown if jammed or b.name not in UNJAMMED_SUSPENDED
         ]
         if system.S:
             d0 = system.control_determinant(t, y)
@@ -280,11 +291,56 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
             "stress_controlled": [("xx", "yy", "zz")[i] for i in system.S],
             **integ.stats,
         }
+        if not jammed:
+            jammed, eps_s, jam_stats = _jamming(breakdown, system, integ, t_out, eps_s)
+            stats.update(jam_stats)
         results.append(StageResult(stage, index, status, message, integ.event, data, stats))
         y, t = integ.y_end, integ.t_end
         if status != COMPLETED:
             failed = True
     return SampleResult(plan, results)
+
+
+def _jamming(breakdown, system, integ, t_out, eps_s0: float):
+    """Did an unjammed sample jam in this (strain-controlled) stage? ``(jammed, eps_s, stats)``.
+
+    Jammed: at the stage end ``Delta > 0`` and the margin ``g = Delta sqrt(2B/A) - u_s`` of
+    [2b-3] is positive (the level's ``Delta_vanished`` and ``yield_surface`` functions). Stats:
+    ``jammed_at`` [s], the time ``g`` last crossed from negative to positive (Brent's method on
+    the stage's dense solution between the bracketing output times; on a 10001-point grid if
+    no output time shows ``g < 0``), and ``eps_s_at_jamming``, the shear strain
+    ``eps_s = int v_s dt`` from the sample's start there (``v_s`` the Frobenius norm of the
+    imposed strain-rate deviator; ``v_s t`` for one constant-rate stage); NaN if the stage did
+    not jam. ``eps_s`` returned: the shear strain at the stage end.
+    """
+    from scipy.optimize import brentq
+
+    funcs = {b.name: b.function for b in breakdown}
+    delta, margin = funcs["Delta_vanished"], funcs["yield_surface"]
+    rates = [d.rate for d in system.drives]  # all strain rates: an unjammed stage has no S
+    mean = sum(rates) / 3.0
+    v_s = math.sqrt(sum((r - mean) ** 2 for r in rates))
+    t0, t1 = integ.t_start, integ.t_end
+    y_end = list(map(float, integ.y_end))
+    jammed = delta(y_end) > 0.0 and margin(y_end) > 0.0
+    stats = {"jammed_at": math.nan, "eps_s_at_jamming": math.nan}
+    if jammed and integ.solution is not None and t1 > t0:
+        def g(t_):
+            return margin(list(map(float, integ.solution(t_))))
+
+        for grid in (np.asarray(t_out, dtype=float), np.linspace(t0, t1, 10001)):
+            values = [g(t_) for t_ in grid[:-1]] + [margin(y_end)]
+            below = [i for i in range(len(grid) - 1) if values[i] < 0.0 <= values[i + 1]]
+            if below:
+                i = below[-1]
+                try:
+                    t_jam = brentq(g, grid[i], grid[i + 1], xtol=1e-14 * max(abs(t1), 1.0),
+                                   rtol=4 * np.finfo(float).eps)
+                except ValueError:  # the crossing is at the stage end (y_end vs dense output)
+                    t_jam = float(grid[i + 1])
+                stats = {"jammed_at": t_jam, "eps_s_at_jamming": eps_s0 + v_s * (t_jam - t0)}
+                break
+    return jammed, eps_s0 + v_s * (t1 - t0), stats
 
 
 def _planned_end(stage: StageSpec, system, y, t: float, events: list[Event]):

@@ -175,6 +175,13 @@ class AxisymmetricSystem:
         if (D <= 0.0 or D * self.conv < _SQRT15 * abs(0.6666666666666666 * (ua - ur))
                 or not self.x_lp < x < 1.0):
             return _NAN4
+        s = self.branch
+        try:  # the common case inline: the current branch is consistent
+            f, delta = self._rhs[s](ea, er, ua, ur)
+            if s * delta >= 0.0:
+                return f
+        except self._INVALID:
+            pass
         return self.rhs_list(t, y)
 
     def jacobian(self, t, y):

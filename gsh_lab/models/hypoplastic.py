@@ -21,12 +21,21 @@ and ``u_1, u_2, u_3`` (principal elastic strain, tension-positive, so
 
 Initial state ("preparation")
 -----------------------------
-``consolidated`` (the only preparation of this level): the sample was brought
+``consolidated``: the sample was brought
 to its initial stress under hypoplastic rates, so ``alpha`` is already
 saturated and the elastic strain satisfies ``sigma0 = (1 - alpha_bar) pi(u0)``.
 A sample at rest (``T_g = 0``, ``alpha = 0``, ``sigma0 = pi(u0)``) would lose
 the factor ``1 - alpha_bar`` of its stress when shearing starts; resolving
 that transient needs the relaxational level.
+
+``unjammed`` (the paper's "Shear Jamming"): no elastic strain at all,
+``Delta0 = u0 = 0`` (vanishing elastic pressure and shear stress, so the
+sample's ``stress`` is zero), ``alpha`` saturated (``alpha_bar``). Such a
+state lies on the yield surface [2b-3] and, once sheared, first outside it
+(``u_s`` grows linearly, ``Delta`` only quadratically); at constant density
+[3b-6] holds from ``Delta0 = 0`` and ``Delta`` catches up: the sample jams
+where ``u_s = sqrt(2B/A) Delta``. :func:`gsh_lab.lab.run_sample` suspends the
+stability events until then and refuses stress control before it.
 """
 
 from __future__ import annotations
@@ -145,7 +154,7 @@ class HypoplasticLevel(ModelLevel):
     state_names = ("eps_1", "eps_2", "eps_3", "u_1", "u_2", "u_3")
     OPTIONS = ALPHA1_OPTION
     PARAMETERS = ELEMENT_PARAMETERS
-    PREPARATIONS = ("consolidated",)
+    PREPARATIONS = ("consolidated", "unjammed")
 
     def kernel(self, x0: float) -> HypoplasticKernel:
         return HypoplasticKernel(self, x0)
@@ -156,7 +165,8 @@ class HypoplasticLevel(ModelLevel):
 
         ``consolidated``: ``sigma0 = (1 - alpha_bar) pi(u0)`` (plus the alpha1
         term if enabled). Raises :class:`InputError` if no elastic state holds
-        that stress.
+        that stress. ``unjammed``: ``u0 = 0`` (``Delta0 = u_s0 = 0``); ``stress0``
+        must be zero.
         """
         if preparation not in self.PREPARATIONS:
             raise InputError(
@@ -170,6 +180,11 @@ class HypoplasticLevel(ModelLevel):
                 "T_g0 is not a state of the hypoplastic level (T_g = f|v_s| there); "
                 "use the relaxational level", path="T_g0",
             )
+        if preparation == "unjammed":  # no elastic strain; alpha = alpha_bar(x0) is not a state
+            if any(float(s) != 0.0 for s in stress0):
+                raise InputError("an unjammed sample holds no stress (Delta0 = u0 = 0)",
+                                 path="stress")
+            return [0.0] * 6
         prm = self.params
         oma = 1.0 - alpha_bar(x0, prm["alpha_bar0"], prm["a_alpha"])
         return consolidated_state(self.kernel(x0), x0, stress0, oma, prm, [])

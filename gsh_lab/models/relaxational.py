@@ -182,6 +182,11 @@ class RelaxationalLevel(ModelLevel):
     def initial_state(self, x0: float, stress0: Sequence[float], preparation: str,
                       T_g0: float | None = None):
         """Elastic strain and ``T_g`` of a sample holding ``stress0`` at density ``x0``."""
+        if preparation == "unjammed":  # refused: alpha would not start saturated here
+            raise InputError(
+                "preparation 'unjammed' is available on the hypoplastic level only (shear "
+                "jamming from Delta0 = u0 = 0 with alpha saturated); use model: {level: "
+                "hypoplastic}", path="preparation")
         if preparation not in self.PREPARATIONS:
             raise InputError(
                 f"unknown preparation '{preparation}' (available: "

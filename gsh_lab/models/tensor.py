@@ -580,6 +580,10 @@ def run_sample_tensor(scene, plan):
     from gsh_lab.solver.stage import COMPLETED, FAILED, SKIPPED, STOPPED, Event, integrate_stage
 
     level, params = scene.level, scene.params
+    if plan.spec.preparation == "unjammed":  # refused: jamming is tracked on the principal path
+        raise InputError("an unjammed sample cannot be run on the tensor element (simple "
+                         "shear); shear it in principal axes (e.g. isochoric triaxial) until it "
+                         "jams", scene.protocol.source, f"samples.{plan.spec.name}.preparation")
     try:
         kernel = TensorKernel(level.kernel(plan.x0))
     except InputError as exc:

@@ -35,7 +35,7 @@ TOP_KEYS = ("name", "description", "material", "model", "solver", "samples", "st
 CONTROL_KINDS = {"strain_rate": "rate", "stress": "pressure", "stress_rate": None}
 CONDITION_KINDS = ("rises_to", "falls_to", "reaches")
 DENSITY_KINDS = ("void_ratio", "density_ratio", "relative_density")
-PREPARATIONS = ("consolidated", "at_rest")
+PREPARATIONS = ("consolidated", "at_rest", "unjammed")
 #: largest T_g0 and T_a accepted [units of f0/s]: the granular temperature of shear at 1e5 /s,
 #: above the dense-flow scenes' rates (up to 2e4 /s)
 MAX_TEMPERATURE = 1e5
@@ -142,7 +142,8 @@ def _solver(node, path="solver") -> SolverSpec:
     return SolverSpec(method, rtol, atol, max_steps, kappa, fast_path)
 
 
-def _stress_state(node, path: str) -> tuple[float, float, float]:
+def _stress_state(node, path: str, allow_zero: bool = False) -> tuple[float, float, float]:
+    """Principal stresses [Pa]; each must be positive (or zero where ``allow_zero``)."""
     node = _mapping(node, path)
     if "isotropic" in node:
         _check_keys(node, ("isotropic",), path)
@@ -161,7 +162,7 @@ def _stress_state(node, path: str) -> tuple[float, float, float]:
         values = {c: parse_quantity(node[c], "pressure", f"{path}.{c}") for c in ("xx", "yy", "zz")}
         paths = {c: f"{path}.{c}" for c in values}
     for c, v in values.items():
-        if not v > 0.0:
+        if not (v > 0.0 or (allow_zero and v == 0.0)):
             raise InputError(
                 f"stress must be positive (compression), got {v:g} Pa; a granular sample "
                 "cannot hold tension",
@@ -172,8 +173,9 @@ def _stress_state(node, path: str) -> tuple[float, float, float]:
 
 def _sample(name: str, node, path: str) -> SampleSpec:
     node = _mapping(node, path)
+    unjammed = node.get("preparation") == "unjammed"  # holds no stress: 'stress' optional
     _check_keys(node, ("density", "stress", "preparation", "T_g0"), path,
-                required=("density", "stress"))
+                required=("density",) if unjammed else ("density", "stress"))
     dnode = _mapping(node["density"], f"{path}.density")
     _check_keys(dnode, DENSITY_KINDS, f"{path}.density")
     if len(dnode) != 1:
@@ -192,7 +194,15 @@ def _sample(name: str, node, path: str) -> SampleSpec:
         )
     if kind == "density_ratio" and not 0.0 < value < 1.0:
         raise InputError(f"rho/rho_cp must lie in (0, 1), got {value:g}", path=dpath)
-    stress = _stress_state(node["stress"], f"{path}.stress")
+    if unjammed:  # Delta0 = u0 = 0: no elastic stress (stress omitted, or zero)
+        stress = (_stress_state(node["stress"], f"{path}.stress", allow_zero=True)
+                  if "stress" in node else (0.0, 0.0, 0.0))
+        if any(stress):
+            raise InputError(
+                "an unjammed sample holds no stress (Delta0 = u0 = 0): omit 'stress' or give "
+                "zero", path=f"{path}.stress")
+    else:
+        stress = _stress_state(node["stress"], f"{path}.stress")
     prep = node.get("preparation", "consolidated")
     if prep not in PREPARATIONS:
         raise InputError(

@@ -46,6 +46,8 @@ class SampleSpec:
     name: str
     density: DensitySpec
     stress: tuple[float, float, float]  # principal xx, yy, zz [Pa], compression-positive
+    #: "consolidated", "at_rest" (relaxational level) or "unjammed" (hypoplastic level: no
+    #: elastic strain, ``stress`` all zero)
     preparation: str = "consolidated"
     T_g0: float | None = None  # initial granular temperature (relaxational level), units of f0/s
 

@@ -158,6 +158,8 @@ def _initial_moduli(protocol: Protocol, params: ParameterSet) -> list[float]:
             x0 = _initial_density(spec, params, "")
             c = coefficients(params, x0)
             p0 = sum(spec.stress) / 3.0
+            if not p0 > 0.0:
+                continue  # an unjammed sample (Delta0 = 0): no initial modulus to scale by
             D0 = (p0 / ((1.0 - c.alpha) * c.B)) ** (2.0 / 3.0)
             out.append(1.5 * (1.0 - c.alpha) * c.B * math.sqrt(D0))
         except (InputError, ArithmeticError, ValueError, TypeError):
@@ -184,7 +186,17 @@ def dense_flow_requirements(protocol: Protocol, params: ParameterSet) -> list[tu
         except InputError:
             continue  # the sample's own checks report it
         if params.rho_lp_ratio < x0 < 1.0:  # outside the window: build_scene reports it
-            starts.append((x0, sum(spec.stress) / 3.0))
+            p0 = sum(spec.stress) / 3.0
+            if not p0 > 0.0:  # unjammed (no stress yet): compare with the critical P_c it jams to
+                from gsh_lab.material.critical import critical_state
+
+                try:
+                    p0 = critical_state(params, x0).P_c
+                except (ArithmeticError, ValueError, TypeError):
+                    continue  # e.g. alpha_bar >= 1: build_scene reports it
+                if not p0 > 0.0:
+                    continue
+            starts.append((x0, p0))
     moduli = _initial_moduli(protocol, params)
     out = []
     for stage in protocol.stages:
@@ -442,6 +454,8 @@ def _critical_state_warnings_unguarded(scene: Scene, alpha1: bool, out: list) ->
             continue
         for sample in scene.samples:
             s_r = xx.value if xx.value is not None else sample.spec.stress[0]
+            if not s_r > 0.0:
+                continue  # an unjammed sample: its stress is known only once it has jammed
             if critical_density_at_radial_stress(scene.params, s_r, alpha1) is None:
                 out.append(
                     f"{stage.path} ({stage.name}), sample '{sample.spec.name}': with set "
