@@ -1,6 +1,7 @@
 """gsh-lab fit: recovering known parameters from model-generated curves; the written set."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -148,11 +149,8 @@ def test_fit_command_writes_a_set_that_runs(tmp_path):
 
 def test_shipped_fit_file_parses():
     from gsh_lab.experiments.fit import load_fit_spec
-    from gsh_lab.resources import shipped_dir
 
-    path = shipped_dir("data").parent / "fits" / "karlsruhe_set_I.yaml"
-    if not path.exists():
-        pytest.skip("fits/ is in the source tree only")
+    path = Path(__file__).resolve().parents[1] / "fits" / "karlsruhe_set_I.yaml"  # the repo's
     spec = load_fit_spec(path)
     data = read_dataset(spec.data)
     assert {p.name for p in spec.parameters} == {"B0", "lambda_over_lambda1"}

@@ -14,17 +14,13 @@ from pathlib import Path
 
 import click
 
-from gsh_lab.cli.options import fail_input, handles_input_errors, params_option
+from gsh_lab.cli.options import (
+    check_output_path,
+    fail_input,
+    handles_input_errors,
+    params_option,
+)
 from gsh_lab.errors import InputError
-
-
-def _check_output(path: Path | None, overwrite: bool, what: str) -> None:
-    if path is None:
-        return
-    if path.exists() and not overwrite:
-        fail_input(f"{path}: {what} exists; pass --overwrite to replace it")
-    if not path.parent.exists():
-        fail_input(f"{path}: folder {path.parent} does not exist")
 
 
 def _atomic_write(path: Path, text: str) -> None:
@@ -149,8 +145,8 @@ def compare(inputs, plot_path, json_path, matches, stage, columns, strain_measur
     if output is not None:
         fail_input("-o is for --make-protocol; use --json/--plot for the comparison")
     result_path, data = Path(inputs[0]), inputs[1]
-    _check_output(json_path, overwrite, "JSON file")
-    _check_output(plot_path, overwrite, "plot")
+    check_output_path(json_path, overwrite, "JSON file")
+    check_output_path(plot_path, overwrite, "plot")
     check_plot_name(plot_path)
     from gsh_lab.experiments.metrics import (
         compare_curves,
@@ -216,7 +212,7 @@ def _make_protocol(inputs, output, test_ids, parameter_set, density_from, rtol, 
         fail_input("--make-protocol takes one argument, DATA")
     if output is None:
         fail_input("--make-protocol needs -o PROTOCOL.yaml")
-    _check_output(output, overwrite, "output")
+    check_output_path(output, overwrite, "output")
     dataset = load_data(inputs[0], columns, strain_measure)
     ids = [t.strip() for t in test_ids.split(",") if t.strip()] if test_ids else None
     tests = dataset.select(ids)

@@ -10,6 +10,7 @@ import click
 
 from gsh_lab.cli.options import (
     EXIT_BREAKDOWN,
+    check_output_path,
     fail_input,
     handles_input_errors,
     level_option,
@@ -17,15 +18,6 @@ from gsh_lab.cli.options import (
     parse_set_options,
     set_option,
 )
-
-
-def _check_output(path: Path | None, overwrite: bool, what: str) -> None:
-    if path is None:
-        return
-    if path.exists() and not overwrite:
-        fail_input(f"{path}: {what} exists; pass --overwrite to replace it")
-    if not path.parent.exists():
-        fail_input(f"{path}: folder {path.parent} does not exist")
 
 
 @click.command()
@@ -75,8 +67,8 @@ def envelope(protocol, after, samples, directions, space, size, rate, output, pl
     from gsh_lab.scene.build import build_scene
     from gsh_lab.units import parse_quantity
 
-    _check_output(output, overwrite, "output")
-    _check_output(plot_path, overwrite, "plot")
+    check_output_path(output, overwrite, "output")
+    check_output_path(plot_path, overwrite, "plot")
     if plot_path is not None and plot_path.suffix.lower() not in (".png", ".pdf", ".svg"):
         fail_input(f"{plot_path}: --plot needs a .png, .pdf or .svg file name")
     size_value = None

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from gsh_lab.cli.compare_data import _check_output, check_plot_name, save_plot, write_json
-from gsh_lab.cli.options import EXIT_BREAKDOWN, fail_input, handles_input_errors
+from gsh_lab.cli.compare_data import check_plot_name, save_plot, write_json
+from gsh_lab.cli.options import EXIT_BREAKDOWN, check_output_path, fail_input, handles_input_errors
 
 
 @click.command()
@@ -40,7 +40,7 @@ def fit(fit_file, output, json_path, plot_path, name, max_nfev, overwrite, quiet
     from gsh_lab.experiments.fit import load_fit_spec, run_fit, write_parameter_set
 
     for path, what in ((output, "output"), (json_path, "JSON file"), (plot_path, "plot")):
-        _check_output(path, overwrite, what)
+        check_output_path(path, overwrite, what)
     check_plot_name(plot_path)
     if output.suffix not in (".yaml", ".yml"):
         fail_input(f"{output}: the parameter set needs a .yaml file name")

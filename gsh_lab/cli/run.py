@@ -9,6 +9,7 @@ import click
 
 from gsh_lab.cli.options import (
     EXIT_BREAKDOWN,
+    check_output_path,
     fail_input,
     handles_input_errors,
     level_option,
@@ -18,15 +19,6 @@ from gsh_lab.cli.options import (
     rtol_option,
     set_option,
 )
-
-
-def _check_output(path: Path | None, overwrite: bool, what: str) -> None:
-    if path is None:
-        return
-    if path.exists() and not overwrite:
-        fail_input(f"{path}: {what} exists; pass --overwrite to replace it")
-    if not path.parent.exists():
-        fail_input(f"{path}: folder {path.parent} does not exist")
 
 
 @click.command()
@@ -60,8 +52,8 @@ def run(protocol, output, parameter_set, set_values, plot_path, level, method, r
     from gsh_lab.result.hdf5 import write_result
     from gsh_lab.scene.build import build_scene
 
-    _check_output(output, overwrite, "output")
-    _check_output(plot_path, overwrite, "plot")
+    check_output_path(output, overwrite, "output")
+    check_output_path(plot_path, overwrite, "plot")
     if plot_path is not None and plot_path.resolve() == output.resolve():
         fail_input(f"{plot_path}: --plot and -o name the same file")
     if plot_path is not None and plot_path.suffix.lower() not in (".png", ".pdf", ".svg"):

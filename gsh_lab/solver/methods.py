@@ -78,7 +78,7 @@ METHODS: dict[str, Method] = {
         Method("Radau", "scipy Radau IIA, order 5, implicit", True, True, _scipy("Radau"),
                safety=0.5),
         Method("BDF", "scipy BDF, variable order 1-5, implicit", True, True, _scipy("BDF"),
-               safety=0.01),
+               safety=0.03),
         Method("RK45", "scipy Dormand-Prince 5(4), explicit", False, False, _scipy("RK45"),
                safety=0.2),
         Method("DOP853", "scipy Dormand-Prince 8(5,3), explicit", False, False,

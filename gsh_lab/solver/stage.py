@@ -233,8 +233,11 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
 
     grid_nfev = [0]
 
-    if any(already_met(ev, ev.function(t0, y0)) for ev in events):
-        return fallback("an event holds at the stage start")
+    T0, Y0 = np.array([t0]), y0[:, None]  # one object, so batch functions can share work
+    for ev in events:
+        g0 = ev.batch(T0, Y0)[0] if ev.batch is not None else ev.function(t0, y0)
+        if already_met(ev, g0):
+            return fallback("an event holds at the stage start")
     t = output_times(t0, t_end, *output)
     fun = getattr(system, "rhs_grid", None) or getattr(system, "rhs_list", system.rhs)
     jac = getattr(system, "jacobian_list", system.jacobian)
