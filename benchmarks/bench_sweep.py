@@ -7,8 +7,10 @@ runs, measured in this process just before), the ideal time
 ``runs x single-run / workers``, the ratio wall / ideal, a bare-parallel baseline (parse + build +
 solve of every run on the same number of forked processes, nothing recorded: what this
 machine gives in parallel right now) and the ratio to it, and the per-run overhead
-breakdown (in the workers: recording the run's tree, HDF5 encoding for the per-run
-layout; in the parent: journal and copy / unpickle; at the end: the file).
+breakdown (in the workers: recording the run's tree, and for the packed layout packing
+the chunk into columns, pickling and journalling it, for the per-run layout the HDF5
+encoding; in the parent: reading the packed entry back, or journalling and copying the
+per-run image; at the end: the file).
 
     python benchmarks/bench_sweep.py [--sweep sweeps/lhs_drained_triaxial.yaml]
                                      [--runs 1000] [-j 2] [--calibrate 0]
@@ -24,7 +26,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
-import pickle
 import statistics
 import tempfile
 import time
@@ -32,10 +33,10 @@ from pathlib import Path
 
 import h5py
 
-from gsh_lab.sweep.execute import _atomic_write, _copy_run, _unpack_entry, make_plan, run_sweep
-from gsh_lab.sweep.run import chunk_entry, execute
+from gsh_lab.sweep.execute import MAX_CHUNK, _copy_run, _read_chunk, make_plan, run_sweep
+from gsh_lab.sweep.run import atomic_write, chunk_entry_parts, entry_name, execute
 from gsh_lab.sweep.spec import load_sweep
-from gsh_lab.sweep.tree import encode_image, write_packed
+from gsh_lab.sweep.tree import encode_image, write_chunks
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -55,19 +56,25 @@ def calibrate(spec, picks, tmp: Path) -> dict:
             "solve": statistics.fmean(o.timing.get("solve", 0.0) for o in outs),
             "record tree (worker)": statistics.fmean(o.timing["record"] for o in outs)}
     k = len(outs)
-    # packed: the worker pickles its chunk, the parent journals and unpickles it, and
-    # writes all runs column-wise at the end
+    # packed: the worker turns its chunk into columns, pickles them and journals them
+    # (writes the entry file); the parent maps each entry file (no copy of its arrays),
+    # and at the end puts the chunks' arrays together into the file
+    parts = [outs[i:i + MAX_CHUNK] for i in range(0, k, MAX_CHUNK)]
     t0 = time.perf_counter()
-    blob = chunk_entry(plan, outs)
-    cost["packed: pickle chunk (worker)"] = (time.perf_counter() - t0) / k
+    names = []
+    for part in parts:
+        names.append(entry_name(plan, part))
+        atomic_write(tmp / names[-1], chunk_entry_parts(plan, part))
+    cost["packed: columns + pickle + journal (worker)"] = (time.perf_counter() - t0) / k
     t0 = time.perf_counter()
-    _atomic_write(tmp / "chunk.pkl", blob)
-    _unpack_entry(blob, plan.token)
-    cost["packed: journal + unpickle (parent)"] = (time.perf_counter() - t0) / k
+    columns = [_read_chunk(tmp / name, plan.token)[1] for name in names]
+    cost["packed: read entry back (parent)"] = (time.perf_counter() - t0) / k
     t0 = time.perf_counter()
     with h5py.File(tmp / "packed.h5", "w") as f:
-        write_packed(f.create_group("packed"), [o.tree for o in outs])
-    cost["packed: column write (parent, end)"] = (time.perf_counter() - t0) / k
+        write_chunks(f.create_group("packed"), k, columns)
+    cost["packed: file write (parent, end)"] = (time.perf_counter() - t0) / k
+    cost["packed: journal per run [kB]"] = sum((tmp / name).stat().st_size
+                                               for name in names) / k / 1e3
     # per-run: the worker encodes an HDF5 image, the parent journals and copies it
     enc, par = [], []
     with h5py.File(tmp / "per_run.h5", "w") as f:
@@ -76,14 +83,13 @@ def calibrate(spec, picks, tmp: Path) -> dict:
             t0 = time.perf_counter()
             image = encode_image(o.tree, f"bench-{o.run_id}")
             t1 = time.perf_counter()
-            _atomic_write(tmp / f"{o.run_id}.h5", image)
+            atomic_write(tmp / f"{o.run_id}.h5", image)
             _copy_run(runs, image, o.run_id)
             t2 = time.perf_counter()
             enc.append(t1 - t0)
             par.append(t2 - t1)
     cost["per-run: HDF5 encode (worker)"] = statistics.fmean(enc)
     cost["per-run: journal + copy (parent)"] = statistics.fmean(par)
-    cost["pickle size per run [kB]"] = len(pickle.dumps(outs[0])) / 1e3
     return cost
 
 
@@ -198,7 +204,7 @@ def main() -> None:
                     t = report.timing
                     print("inside the sweep (mean ms per run): "
                           + ", ".join(f"{name} {1e3 * t[name] / report.ran:.2f}"
-                                      for name in ("build", "solve", "record", "encode",
+                                      for name in ("build", "solve", "record", "pack", "encode",
                                                    "parent") if name in t)
                           + f"; file at the end {1e3 * t.get('write', 0.0):.0f} ms in all")
 

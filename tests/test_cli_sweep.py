@@ -57,7 +57,7 @@ def test_sweep_writes_the_file_with_progress(tmp_path):
     assert f"wrote {out}: 4 runs (4 ok)" in res.output
     assert list(read_summary(out)["status"]) == ["ok"] * 4
     with h5py.File(out) as f:
-        assert f.attrs["command"].startswith("gsh-lab ")  # as `gsh-lab run`: from sys.argv
+        assert f.attrs["command"].split()[0] == "gsh-lab"  # as `gsh-lab run`: from sys.argv
 
 
 def test_quiet_and_exit_code_1_when_a_run_fails(tmp_path):

@@ -646,3 +646,68 @@ def test_packed_columns_keep_every_type_and_absence(tmp_path):
             assert packed == alone, i
             assert type(packed.attrs["c"]) is type(alone.attrs["c"])
             assert packed.attrs["a"].dtype == np.int32 and ("f" in packed.attrs) == (i != 1)
+
+
+def _odd_tree(i: int):
+    """Run ``i`` of a made-up sweep whose attributes differ between chunks in every way
+    the packed writer must get right when it puts chunks together."""
+    from gsh_lab.sweep.tree import Node
+
+    n = Node()
+    n.attrs.update(same="x", per_run=f"r{i}", num=1 if i < 2 else 2.5,  # int in one chunk, float in others
+                   arr=np.full(2, float(i)), nan=float("nan"), flag=bool(i % 3))
+    if i >= 3:
+        n.attrs["late"] = 7  # absent from the first runs
+    if i != 4:  # run 4 has no group 's'
+        st = n.create_group("s")
+        st.attrs["k"] = 1 if i < 3 else 2  # constant inside a chunk, not across chunks
+        st.create_dataset("x", data=np.arange(1.0 + i)).attrs["units"] = "Pa"
+        st.create_dataset("t", data=np.ones((1 + i, 3, 3)) * i)
+        if i % 2:
+            st.create_dataset("odd", data=np.arange(1.0 + i))
+    return n
+
+
+def test_packed_chunks_put_together_equal_the_runs(tmp_path):
+    """Chunks journalled by workers (out of order, rows not consecutive, of different
+    widths; values that are constant inside a chunk but not across chunks, types that
+    differ between chunks, attributes and groups some chunks lack, runs in two chunks)
+    give, once put together, every run exactly as its own HDF5 group does; and the
+    entry's bytes truncated are refused."""
+    from gsh_lab.sweep.run import RunOutcome, SweepPlan, chunk_entry, read_chunk_entry
+    from gsh_lab.sweep.tree import read_packed, read_tree, write_chunks, write_tree
+
+    trees = [_odd_tree(i) for i in range(6)]
+    plan = SweepPlan(spec=None, values=[], token="t0k3n", layout="packed")
+    columns = []
+    for part in ([3, 4], [0, 1], [3, 5], [2, 4]):  # runs 3, 4 twice (a worker orphaned
+        # by a kill -9 of its parent can journal its last chunk after a resume began)
+        outcomes = [RunOutcome(i, f"{i:04d}", "ok", "", [], tree=trees[i]) for i in part]
+        blob = chunk_entry(plan, outcomes)
+        with pytest.raises(ValueError, match="truncated"):
+            read_chunk_entry(blob[:-8])
+        entry = read_chunk_entry(blob)
+        assert entry["token"] == "t0k3n" and [o.index for o in entry["outcomes"]] == part
+        assert all(o.tree is None for o in entry["outcomes"])
+        columns.append(entry["columns"])
+    with h5py.File(tmp_path / "c.h5", "w") as f:
+        write_chunks(f.create_group("p"), 6, columns[::-1])
+        write_chunks(f.create_group("q"), 6, columns[1:])
+        for i, t in enumerate(trees):
+            write_tree(f.create_group(f"r{i}"), t)
+    with h5py.File(tmp_path / "c.h5") as f:
+        p = f["p"]
+        assert p["_attrs/same"].attrs["constant"] == 1
+        assert p["_attrs/nan"].attrs["constant"] == 1 and np.isnan(p["_attrs/nan"][()])
+        assert "constant" not in p["s/_attrs/k"].attrs
+        assert list(p["s/_attrs/k"][()]) == [1, 1, 1, 2, 0, 2]
+        assert p["_attrs/num"].attrs["encoding"] == "json-tagged"
+        assert list(p["_attrs_present/late"][()]) == [0, 0, 0, 1, 1, 1]
+        assert list(p["s/_present"][()]) == [1, 1, 1, 1, 0, 1]
+        assert list(p["s/n_points"][()]) == [1, 2, 3, 4, 0, 6]
+        assert p["s/t"].shape == (6, 6, 3, 3) and p["s/x"].attrs["units"] == "Pa"
+        assert list(p["s/_data_present/odd"][()]) == [0, 1, 0, 1, 0, 1]
+        for i in range(6):
+            packed, alone = read_packed(p, i), read_tree(f[f"r{i}"])
+            assert packed == alone == read_packed(f["q"], i), i
+            assert type(packed.attrs["num"]) is type(alone.attrs["num"])

@@ -35,7 +35,8 @@ EXIT_INTERRUPTED = 130
                    "all runs: far faster to write and read), 'auto' (packed from 200 runs "
                    "on). See docs/sweep.md.")
 @click.option("--chunk", type=int, default=None, metavar="N",
-              help="Runs per worker task [default: up to 25, about four tasks per worker].")
+              help="Runs per worker task [default: up to 25, about four tasks per worker, "
+                   "shrinking towards the end].")
 @click.option("-q", "--quiet", is_flag=True, help="No progress line; only problems.")
 @handles_input_errors
 def sweep(sweep_file, output, jobs, scheduler, dask_local, seed, resume, overwrite, layout,

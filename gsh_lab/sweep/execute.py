@@ -3,13 +3,16 @@
 Design (see ``docs/sweep.md``, "Resume" and "Layouts")
 ------------------------------------------------------
 * The runs go to the workers (local processes or Dask) in chunks (one task = several
-  runs); each run comes back as its HDF5 tree (:mod:`gsh_lab.sweep.run`).
-* The parent journals every finished chunk in a folder ``OUT.journal/`` next to the
-  output -- written to a temporary name and renamed, so an entry is either complete or
-  absent: per-run layout, one HDF5 file image ``<run_id>.h5`` per run, copied into the
-  output's temporary file (``OUT.journal/.partial.h5``) as ``/runs/<run_id>`` as it
-  comes in; packed layout, one pickle ``<first_run_id>+<n>.pkl`` per chunk, and the
-  parent writes every run column-wise under ``/packed`` in one pass at the end.
+  runs; :func:`chunks`), recorded there (:mod:`gsh_lab.sweep.run`).
+* Every finished chunk is journalled in a folder ``OUT.journal/`` next to the output --
+  written to a temporary name and renamed, so an entry is either complete or absent:
+  per-run layout, one HDF5 file image ``<run_id>.h5`` per run (encoded by the worker,
+  journalled by the parent), copied into the output's temporary file
+  (``OUT.journal/.partial.h5``) as ``/runs/<run_id>`` as it comes in; packed layout,
+  one entry ``<first_run_id>+<n>.pkl`` per chunk holding the chunk's runs already as
+  columns (:func:`~gsh_lab.sweep.run.chunk_entry_parts`), written by the local worker
+  that ran it (Dask: by the parent), mapped by the parent (no copy), and put together
+  under ``/packed`` in one pass at the end (:func:`~gsh_lab.sweep.tree.write_chunks`).
 * When every run is in, the summary table and the root attributes are written, the
   temporary file is renamed to ``OUT`` and the journal removed.
 * After an interruption (Ctrl-C, ``kill -9`` of the parent, a dead worker) the journal
@@ -27,10 +30,8 @@ import hashlib
 import json
 import math
 import os
-import pickle
 import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -50,18 +51,22 @@ from gsh_lab.sweep.run import (
     OK,
     PACKED,
     PER_RUN,
+    Journalled,
     RunOutcome,
     SweepPlan,
+    atomic_write,
     chunk_entry,
+    entry_name,
     error_outcome,
     execute_chunk,
     execute_chunk_in_worker,
     execute_dask_chunk,
     init_worker,
+    read_chunk_entry,
     warm_up,
 )
 from gsh_lab.sweep.spec import SweepSpec, parse_value_quantity
-from gsh_lab.sweep.tree import Node, read_packed, read_tree, write_packed
+from gsh_lab.sweep.tree import ChunkColumns, Node, read_packed, read_tree, write_chunks
 
 SWEEP_FORMAT = "gsh-lab sweep"
 #: 2: the root attribute ``layout`` and the packed layout (version 1 files are per-run)
@@ -71,6 +76,8 @@ PACKED_FROM = 200
 #: the largest number of runs per worker task (chunks are smaller for small sweeps, so
 #: that every worker gets several tasks)
 MAX_CHUNK = 25
+#: the smallest default task (the last tasks of a large sweep)
+MIN_CHUNK = 4
 
 
 class SweepInterrupted(Exception):
@@ -114,11 +121,22 @@ def make_plan(spec: SweepSpec, command: str = "", layout: str = "auto") -> Sweep
 
 
 def chunks(indices: list[int], workers: int, size: int | None = None) -> list[list[int]]:
-    """``indices`` cut into tasks of ``size`` runs (default: at most :data:`MAX_CHUNK`,
-    and small enough that every worker gets about four tasks)."""
-    if size is None:
-        size = max(1, min(MAX_CHUNK, math.ceil(len(indices) / (4 * max(workers, 1)))))
-    return [indices[i:i + size] for i in range(0, len(indices), size)]
+    """``indices`` cut into tasks: of ``size`` runs if given; by default guided: each task
+    about a quarter of the runs left per worker, at most :data:`MAX_CHUNK` and at least
+    :data:`MIN_CHUNK` runs (fewer for small sweeps, so that every worker gets about
+    four tasks). Tasks shrink towards the end, so the workers finish together (a task
+    of :data:`MAX_CHUNK` runs, the last one on one worker while the others idle, would
+    cost about half a task's time)."""
+    if size is not None:
+        return [indices[i:i + size] for i in range(0, len(indices), size)]
+    per = 4 * max(workers, 1)
+    least = max(1, min(MIN_CHUNK, math.ceil(len(indices) / per)))
+    out, i = [], 0
+    while i < len(indices):
+        size = max(least, min(MAX_CHUNK, math.ceil((len(indices) - i) / per)))
+        out.append(indices[i:i + size])
+        i += size
+    return out
 
 
 def journal_dir(output: Path) -> Path:
@@ -132,15 +150,7 @@ def _manifest(plan: SweepPlan) -> dict:
             "protocol_text": s.protocol_text, "layout": plan.layout}
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+_atomic_write = atomic_write
 
 
 def _read_entry(path: Path) -> bytes | None:
@@ -157,45 +167,70 @@ def _read_entry(path: Path) -> bytes | None:
         return None
 
 
-def _unpack_entry(blob: bytes, token: str) -> list[RunOutcome] | None:
-    """A packed journal entry's outcomes if it is complete and of this plan, else None.
+def _unpack_entry(blob: bytes, token: str) -> tuple[list[RunOutcome], ChunkColumns] | None:
+    """A packed journal entry's outcomes and columns if it is complete and of this plan,
+    else None.
 
     The entries are pickles written by this program for this sweep (the manifest is
     checked first); do not resume from a journal of unknown origin.
     """
     try:
-        entry = pickle.loads(blob)
+        entry = read_chunk_entry(blob)
         if entry.get("format") != JOURNAL_FORMAT or entry.get("token") != token:
             return None
-        return list(entry["outcomes"])
+        outcomes, columns = list(entry["outcomes"]), entry["columns"]
+        if not isinstance(columns, ChunkColumns) or \
+                [o.index for o in outcomes] != columns.rows.tolist():
+            return None
+        return outcomes, columns
     except Exception:  # truncated or foreign: run again
         return None
 
 
-def _read_chunk(path: Path, token: str) -> list[RunOutcome] | None:
+def _read_chunk(path: Path, token: str) -> tuple[list[RunOutcome], ChunkColumns] | None:
+    """A packed journal file's outcomes and columns (mapped, not read: the columns' large
+    arrays are views of the file's pages), or None if it is not a complete entry."""
+    import mmap
+
     try:
-        return _unpack_entry(path.read_bytes(), token)
-    except OSError:
+        with open(path, "rb") as fh:
+            if os.fstat(fh.fileno()).st_size == 0:
+                return None
+            data = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+    except (OSError, ValueError):
         return None
+    return _unpack_entry(data, token)
 
 
-def _journal_chunk(jdir: Path, plan: SweepPlan, chunk) -> list[RunOutcome]:
-    """Journal a finished chunk (a worker's answer) and return its outcomes: per-run
-    layout, one image per run; packed, the worker's pickled entry as one file."""
+def _journal_chunk(jdir: Path, plan: SweepPlan, chunk):
+    """Journal a finished chunk (a worker's answer) and return its outcomes and its
+    columns: per-run layout, one image per run (columns None); packed, the worker's
+    pickled entry as one file."""
     if plan.layout == PER_RUN:
         for o in chunk:
             _atomic_write(jdir / f"{o.run_id}.h5", o.image)
-        return chunk
-    if not isinstance(chunk, bytes):  # outcomes made in this process (a lost Dask worker)
-        chunk = chunk_entry(plan, chunk)
-    outcomes = _unpack_entry(chunk, plan.token)
-    _atomic_write(jdir / f"{outcomes[0].run_id}+{len(outcomes)}.pkl", chunk)
-    return outcomes
+        return chunk, None
+    if isinstance(chunk, Journalled):  # a local worker wrote the entry
+        path = jdir / chunk.name
+    else:
+        if not isinstance(chunk, bytes):  # outcomes made here (a lost Dask worker)
+            chunk = chunk_entry(plan, chunk)
+        got = _unpack_entry(chunk, plan.token)
+        if got is None:
+            raise SweepInterrupted("a worker's answer is not a journal entry of this sweep")
+        path = jdir / entry_name(plan, got[0])
+        _atomic_write(path, chunk)
+    got = _read_chunk(path, plan.token)  # the file, mapped: no copy of its arrays
+    if got is None:
+        raise SweepInterrupted(f"the journal entry {path.name} cannot be read back")
+    return got
 
 
-def open_journal(plan: SweepPlan, output: Path, resume: bool, overwrite: bool) -> dict:
+def open_journal(plan: SweepPlan, output: Path, resume: bool, overwrite: bool,
+                 columns: list | None = None) -> dict:
     """Prepare the journal; returns the runs already finished, ``{run_id: image}`` (per-run
-    layout) or ``{run_id: RunOutcome}`` (packed)."""
+    layout) or ``{run_id: RunOutcome}`` (packed; the journalled chunks' columns are
+    appended to ``columns``)."""
     jdir = journal_dir(output)
     manifest = _manifest(plan)
     if jdir.exists() and not resume:
@@ -230,11 +265,13 @@ def open_journal(plan: SweepPlan, output: Path, resume: bool, overwrite: bool) -
                 else:
                     done[entry.stem] = image
             elif plan.layout == PACKED and entry.suffix == ".pkl":
-                outcomes = _read_chunk(entry, plan.token)
-                if outcomes is None:
+                got = _read_chunk(entry, plan.token)
+                if got is None or not {o.run_id for o in got[0]} <= wanted:
                     entry.unlink(missing_ok=True)
                 else:
-                    done.update((o.run_id, o) for o in outcomes if o.run_id in wanted)
+                    done.update((o.run_id, o) for o in got[0])
+                    if columns is not None:
+                        columns.append(got[1])
     else:
         jdir.mkdir()
         _atomic_write(jdir / "manifest.json", json.dumps(manifest, sort_keys=True).encode())
@@ -258,9 +295,12 @@ class _Outcomes:
         self._cancel()
 
 
-def local_outcomes(plan: SweepPlan, tasks: list[list[int]], workers: int) -> Iterator:
+def local_outcomes(plan: SweepPlan, tasks: list[list[int]], workers: int,
+                   journal: Path | None = None) -> Iterator:
     """Run the chunks ``tasks`` on ``workers`` local processes (in this process if 1);
     yields each chunk's answer (:func:`~gsh_lab.sweep.run.execute_chunk`) as it finishes.
+    ``journal``: the journal folder, where packed chunks are journalled by the worker
+    that ran them.
 
     The worker processes are started and the chunks submitted here, at the call (not
     when the iterator is first advanced): the caller opens HDF5 files only afterwards,
@@ -269,7 +309,7 @@ def local_outcomes(plan: SweepPlan, tasks: list[list[int]], workers: int) -> Ite
     if workers <= 1 or len(tasks) <= 1:
         def serial():
             for chunk in tasks:
-                yield execute_chunk(plan, chunk)
+                yield execute_chunk(plan, chunk, journal)
         return _Outcomes(serial(), lambda: None)
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -280,7 +320,8 @@ def local_outcomes(plan: SweepPlan, tasks: list[list[int]], workers: int) -> Ite
     if fork:
         warm_up(plan, tasks[0][0])  # the forked workers inherit the imports
     pool = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=ctx,
-                               initializer=init_worker, initargs=(plan,))
+                               initializer=init_worker,
+                               initargs=(plan, None if journal is None else str(journal)))
     try:
         futures = [pool.submit(execute_chunk_in_worker, chunk) for chunk in tasks]
     except BaseException:
@@ -485,7 +526,8 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
     if chunk_size is not None and chunk_size < 1:
         raise InputError(f"the chunk size must be at least 1, got {chunk_size}", "--chunk")
     plan = make_plan(spec, command, layout)
-    done = open_journal(plan, output, resume, overwrite)
+    columns: list[ChunkColumns] = []  # packed: the chunks' columns, journalled or new
+    done = open_journal(plan, output, resume, overwrite, columns)
     jdir = journal_dir(output)
     ids = [plan.run_id(i) for i in range(spec.n_runs)]
     pending = [i for i, rid in enumerate(ids) if rid not in done]
@@ -497,9 +539,8 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
         stream = dask_outcomes(plan, chunks(pending, dask_workers(client), chunk_size), client)
     else:
         n_workers = workers or os.cpu_count() or 1
-        stream = local_outcomes(plan, chunks(pending, n_workers, chunk_size), n_workers)
+        stream = local_outcomes(plan, chunks(pending, n_workers, chunk_size), n_workers, jdir)
     entries: dict[str, dict] = {}  # run_id -> status, reason, summary rows
-    trees: dict[str, Node] = {}  # packed: run_id -> the run's tree
     tmp = jdir / ".partial.h5"
     f = None
     try:
@@ -514,17 +555,17 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
         else:
             for rid, outcome in done.items():
                 entries[rid] = _entry(outcome)
-                trees[rid] = outcome.tree
         del done
         if bar:
             bar.failed = sum(e["status"] != OK for e in entries.values())
         for chunk in stream:
             t0 = time.perf_counter()
-            for outcome in _journal_chunk(jdir, plan, chunk):
+            outcomes, chunk_columns = _journal_chunk(jdir, plan, chunk)
+            if chunk_columns is not None:
+                columns.append(chunk_columns)
+            for outcome in outcomes:
                 if plan.layout == PER_RUN:
                     _copy_run(runs, outcome.image, outcome.run_id)
-                else:
-                    trees[outcome.run_id] = outcome.tree
                 entries[outcome.run_id] = _entry(outcome)
                 report.ran += 1
                 for k, v in outcome.timing.items():
@@ -541,8 +582,9 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
         t0 = time.perf_counter()
         if plan.layout == PACKED:
             f = h5py.File(tmp, "w")
-            write_packed(f.create_group("packed"), [trees[rid] for rid in ids])
-            trees.clear()
+            write_chunks(f.create_group("packed"), spec.n_runs, columns)
+            columns.clear()  # the journal's mappings go (Windows: before its removal)
+            chunk_columns = None
         for e in entries.values():
             report.counts[e["status"]] = report.counts.get(e["status"], 0) + 1
         _write_summary(f, plan, entries)

@@ -7,8 +7,10 @@ builds the scene (with the parameter set the worker loaded once), runs every sam
 records the result with :func:`gsh_lab.result.hdf5.write_result_group` into an
 in-memory :class:`~gsh_lab.sweep.tree.Node` -- the run's HDF5 tree. For the per-run
 layout the worker also encodes that tree as an HDF5 file image (so the HDF5 encoding
-runs in parallel in the workers); for the packed layout the parent stores the trees of
-all runs column-wise at the end (:mod:`gsh_lab.sweep.tree`).
+runs in parallel in the workers); for the packed layout the worker turns its chunk's
+trees into columns (:func:`~gsh_lab.sweep.tree.pack_chunk`: per group path, attribute
+and dataset, one array over the chunk's runs) and journals them
+(:func:`chunk_entry_parts`), so the parent only puts arrays together at the end.
 
 A run that cannot be built (the protocol parser or the scene checks refuse the
 combination of values: e.g. a void ratio outside the elastic window at that stress)
@@ -18,16 +20,18 @@ is recorded as ``invalid`` with the one-line reason; an unexpected exception as
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import threading
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from gsh_lab.errors import InputError
-from gsh_lab.sweep.tree import Node, encode_image
+from gsh_lab.sweep.tree import BlockRef, Node, RowBlock, encode_image, pack_chunk
 
 #: run status in the sweep's summary (``ok`` and ``breakdown`` as for ``gsh-lab run``)
 OK, BREAKDOWN, INVALID, ERROR = "ok", "breakdown", "invalid", "error"
@@ -177,23 +181,158 @@ def execute(plan: SweepPlan, index: int) -> RunOutcome:
     return outcome
 
 
-def execute_chunk(plan: SweepPlan, indices: list[int]) -> list[RunOutcome] | bytes:
+def execute_chunk(plan: SweepPlan, indices: list[int], journal=None):
     """Run several indices (one task of a worker: fewer round trips than one per run).
 
     Per-run layout: the outcomes (each with its HDF5 image). Packed: the chunk's journal
-    entry, pickled here in the worker (:func:`chunk_entry`): the parent writes these
-    bytes to the journal as they are and unpickles them once.
+    entry, built here in the worker (:func:`chunk_entry`: the chunk's runs already as
+    columns); with ``journal`` (a folder: local worker processes) the worker writes the
+    entry there itself and returns only a :class:`Journalled` note (no array goes
+    through the pipe to the parent), else the entry's bytes (Dask).
     """
     outcomes = [execute(plan, i) for i in indices]
-    return outcomes if plan.layout == PER_RUN else chunk_entry(plan, outcomes)
+    if plan.layout == PER_RUN:
+        return outcomes
+    parts = chunk_entry_parts(plan, outcomes)
+    if journal is None:
+        return b"".join(parts)
+    name = entry_name(plan, outcomes)
+    atomic_write(Path(journal) / name, parts)
+    return Journalled(name, len(outcomes))
+
+
+@dataclass
+class Journalled:
+    """A worker's answer for a packed chunk it journalled itself: the entry's file name in
+    the journal folder, and its number of runs."""
+
+    name: str
+    n_runs: int
+
+
+def entry_name(plan: SweepPlan, outcomes: list[RunOutcome]) -> str:
+    """``<first_run_id>+<n>.pkl``: a packed journal entry's file name."""
+    return f"{outcomes[0].run_id}+{len(outcomes)}.pkl"
+
+
+def atomic_write(path: Path, parts) -> None:
+    """Write the bytes ``parts`` (one or several buffers) to ``path`` under a temporary
+    name in the same folder and rename it: the file is complete or absent."""
+    import os
+    import tempfile
+
+    if isinstance(parts, (bytes, bytearray, memoryview)):
+        parts = [parts]
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            for part in parts:
+                fh.write(part)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+#: a packed journal entry (version 2) starts with these bytes
+ENTRY_MAGIC = b"gsh-lab sweep chunk 2\n"
+_ALIGN = 64  # out-of-band buffers start at multiples of this (aligned numpy views)
+_IN_BAND = 4096  # arrays smaller than this many bytes stay inside the pickle
+
+
+def chunk_entry_parts(plan: SweepPlan, outcomes: list[RunOutcome]) -> list:
+    """A packed journal entry as a list of buffers to write one after the other: a
+    chunk's runs as columns (:func:`~gsh_lab.sweep.tree.pack_chunk`: per group path,
+    attribute and dataset, one array over the chunk's runs), the outcomes without their
+    trees (status, reason, summary rows, timings) and the plan's token, pickled with the
+    large arrays out of band (pickle protocol 5), so that :func:`read_chunk_entry` gives
+    arrays that are views of the entry's bytes, without a copy.
+
+    The datasets' blocks are not stacked in memory: their rows are written one after
+    the other (:class:`~gsh_lab.sweep.tree.RowBlock`), and the pickle holds a
+    :class:`~gsh_lab.sweep.tree.BlockRef` in their place.
+
+    Layout: :data:`ENTRY_MAGIC`, a little-endian uint64 header (length of the pickle,
+    number of out-of-band buffers, number of blocks, then each buffer's and block's
+    offset and length from the start of the entry), the pickle, the buffers, the blocks
+    (each aligned to 64 bytes).
+    """
+    import pickle
+    import struct
+
+    t0 = time.perf_counter()
+    columns = pack_chunk([o.tree for o in outcomes], [o.index for o in outcomes], lazy=True)
+    blocks = []  # the datasets' blocks, stored after the pickle
+    for gc in columns.groups.values():
+        for dc in gc.data.values():
+            if isinstance(dc.data, RowBlock):
+                blocks.append(dc.data)
+                dc.data = BlockRef(len(blocks) - 1, dc.data.shape, dc.data.dtype.str)
+    light = [dataclasses.replace(o, tree=None, timing=dict(o.timing)) for o in outcomes]
+    share = (time.perf_counter() - t0) / max(len(light), 1)
+    for o in light:  # the packing's cost (not the pickling), spread over the chunk's runs
+        o.timing["pack"] = share
+    buffers: list = []
+
+    def out_of_band(buf) -> bool:
+        if buf.raw().nbytes < _IN_BAND:
+            return True  # in band
+        buffers.append(buf.raw())
+        return False
+
+    meta = pickle.dumps({"format": JOURNAL_FORMAT, "token": plan.token, "outcomes": light,
+                         "columns": columns}, protocol=5, buffer_callback=out_of_band)
+    pieces = [[b] for b in buffers] + [b.buffers() for b in blocks]
+    sizes = [b.nbytes for b in buffers] + [b.nbytes for b in blocks]
+    head_len = len(ENTRY_MAGIC) + 8 * (3 + 2 * len(pieces))
+    offset = head_len + len(meta)
+    spans, parts = [], []
+    for piece, size in zip(pieces, sizes):
+        pad = -offset % _ALIGN
+        parts.append(bytes(pad))
+        offset += pad
+        spans += [offset, size]
+        parts.extend(piece)
+        offset += size
+    head = ENTRY_MAGIC + struct.pack(f"<{3 + len(spans)}Q", len(meta), len(buffers), len(blocks),
+                                     *spans)
+    return [head, meta, *parts]
 
 
 def chunk_entry(plan: SweepPlan, outcomes: list[RunOutcome]) -> bytes:
-    """A packed journal entry: the pickled outcomes of a chunk, with the plan's token."""
-    import pickle
+    """A packed journal entry as one bytes object (see :func:`chunk_entry_parts`)."""
+    return b"".join(chunk_entry_parts(plan, outcomes))
 
-    return pickle.dumps({"format": JOURNAL_FORMAT, "token": plan.token,
-                         "outcomes": outcomes}, protocol=pickle.HIGHEST_PROTOCOL)
+
+def read_chunk_entry(data) -> dict:
+    """A packed journal entry (bytes, or an ``mmap`` of the file) as written by
+    :func:`chunk_entry_parts`: ``{format, token, outcomes, columns}``; the columns'
+    large arrays are read-only views of ``data``. Raises ``ValueError`` if the entry is
+    not one, or truncated."""
+    import pickle
+    import struct
+
+    view = memoryview(data)
+    m = len(ENTRY_MAGIC)
+    if bytes(view[:m]) != ENTRY_MAGIC or len(view) < m + 24:
+        raise ValueError("not a gsh-lab sweep journal entry")
+    meta_len, n_buf, n_blocks = struct.unpack_from("<3Q", view, m)
+    n = n_buf + n_blocks
+    spans = struct.unpack_from(f"<{2 * n}Q", view, m + 24)
+    start = m + 24 + 16 * n
+    ends = [start + meta_len] + [spans[2 * i] + spans[2 * i + 1] for i in range(n)]
+    if max(ends) != len(view):
+        raise ValueError("truncated journal entry")
+    pieces = [view[spans[2 * i]:spans[2 * i] + spans[2 * i + 1]] for i in range(n)]
+    entry = pickle.loads(view[start:start + meta_len], buffers=pieces[:n_buf])
+    blocks = pieces[n_buf:]
+    for gc in entry["columns"].groups.values():
+        for dc in gc.data.values():
+            if isinstance(dc.data, BlockRef):
+                ref = dc.data
+                dc.data = np.frombuffer(blocks[ref.index], dtype=np.dtype(ref.dtype)).reshape(
+                    ref.shape)
+    return entry
 
 
 def summary_rows(spec, result, times) -> list[dict]:
@@ -259,36 +398,7 @@ def record(plan: SweepPlan, index: int, status: str, reason: str, result, rows) 
     node.attrs["sweep_reason"] = reason
     node.attrs["sweep_values"] = _json(plan.values[index])
     node.attrs["summary"] = json.dumps(rows, sort_keys=True)
-    _share(plan, node)
     return node
-
-
-_SHARED: dict = {}  # (plan token, what) -> an object equal parts of several runs share
-
-
-def _share(plan: SweepPlan, node: Node) -> None:
-    """Let equal parts of this worker's runs be one object (in place): the groups
-    ``parameters``, ``model`` and ``solver`` (the same in most sweeps) and the datasets'
-    attribute dicts (units and description). Values are unchanged; a chunk's pickle then
-    holds each shared part once, and the packed writer sees equal values by identity."""
-    if any(k[0] != plan.token for k in _SHARED):
-        _SHARED.clear()
-    for name in ("parameters", "model", "solver"):
-        part = node.groups.get(name)
-        if part is None:
-            continue
-        key = (plan.token, name)
-        seen = _SHARED.get(key)
-        if seen is not None and seen == part:
-            node.groups[name] = seen
-        else:
-            _SHARED[key] = part
-    for sample in node.groups.get("runs", Node()).groups.values():
-        for stage in sample.groups.get("stages", Node()).groups.values():
-            for ds in stage.datasets.values():
-                if all(type(v) is str for v in ds.attrs.values()):
-                    key = (plan.token, "dataset attrs", tuple(ds.attrs.items()))
-                    ds.attrs = _SHARED.setdefault(key, ds.attrs)
 
 
 def error_outcome(plan: SweepPlan, index: int, reason: str) -> RunOutcome:
@@ -326,22 +436,26 @@ def warm_up(plan: SweepPlan, index: int) -> None:
 # --- worker-side state (process pool) ------------------------------------------------------
 
 _PLAN: SweepPlan | None = None
+_JOURNAL: str | None = None
 
 
-def init_worker(plan: SweepPlan) -> None:
-    """Process-pool initializer: keep the plan, leave Ctrl-C to the parent (which cancels
-    the pool and keeps the journal)."""
+def init_worker(plan: SweepPlan, journal: str | None = None) -> None:
+    """Process-pool initializer: keep the plan and the journal folder (packed chunks are
+    journalled by the worker), leave Ctrl-C to the parent (which cancels the pool and
+    keeps the journal)."""
     import signal
 
-    global _PLAN
-    _PLAN = plan
+    global _PLAN, _JOURNAL
+    _PLAN, _JOURNAL = plan, journal
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def execute_chunk_in_worker(indices: list[int]) -> list[RunOutcome] | bytes:
-    return execute_chunk(_PLAN, indices)
+def execute_chunk_in_worker(indices: list[int]):
+    return execute_chunk(_PLAN, indices, _JOURNAL)
 
 
 def execute_dask_chunk(plan: SweepPlan, indices: list[int]) -> list[RunOutcome] | bytes:
-    """Dask task: the plan is scattered once; parameter sets are kept per worker."""
+    """Dask task: the plan is scattered once; parameter sets are kept per worker. The
+    worker may run elsewhere: it returns the packed entry's bytes, the client journals
+    them."""
     return execute_chunk(plan, indices)
