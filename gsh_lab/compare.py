@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gsh_lab.errors import InputError
 from gsh_lab.lab import RunResult, run_scene
 from gsh_lab.models import LEVELS
 from gsh_lab.scene.build import Scene, build_scene
@@ -40,7 +41,7 @@ class LevelComparison:
     nfev_ratio: float = float("nan")
 
     def table(self) -> str:
-        if self.rich is None:
+        if self.rich is None or self.rich_result is None:
             return self.note
         lines = [
             f"{self.lean} -> {self.rich}: cost x{self.wall_ratio:.2f} wall time, "
@@ -101,7 +102,11 @@ def compare_levels(scene: Scene, lean_result: RunResult | None = None, rich: str
     protocol = dataclasses.replace(protocol, samples=tuple(samples))
     kwargs = dict(scene_kwargs)
     kwargs["level"] = rich
-    rich_scene = build_scene(protocol, **kwargs)
+    try:
+        rich_scene = build_scene(protocol, **kwargs)
+    except InputError as exc:  # e.g. a preparation only the leaner level has
+        return LevelComparison(lean, rich, f"the {rich} level cannot describe this scene: "
+                               f"{exc.message}", lean_result)
     rich_result = run_scene(rich_scene)
     out = LevelComparison(lean, rich, "", lean_result, rich_result)
     out.wall_ratio = _total(rich_result, "wall_time") / max(_total(lean_result, "wall_time"),

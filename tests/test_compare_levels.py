@@ -53,3 +53,14 @@ def test_cli_stores_the_comparison(tmp_path):
         assert g.attrs["rich_level"] == "relaxational"
         rows = json.loads(g.attrs["differences"])
         assert {r["variable"] for r in rows} >= {"q", "eps_v", "void_ratio"}
+
+
+def test_a_richer_level_that_cannot_describe_the_scene_is_reported_not_fatal(tmp_path):
+    """shear_jamming's 'unjammed' preparation exists on the hypoplastic level only: the run
+    is still written, and the comparison says why there is none."""
+    out = tmp_path / "o.h5"
+    res = CliRunner().invoke(cli, ["run", "shear_jamming", "-o", str(out), "--compare-levels"])
+    assert res.exit_code == 0, res.output
+    assert "the relaxational level cannot describe this scene" in res.output
+    with h5py.File(out) as f:
+        assert "cannot describe" in f["comparison"].attrs["note"]
