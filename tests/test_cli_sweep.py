@@ -149,20 +149,29 @@ def test_kill_9_then_resume_equals_uninterrupted(reference_16, tmp_path):
         assert not f.name.endswith(".tmp"), f  # no temporary file left behind
 
 
-def test_ctrl_c_keeps_the_journal(reference_16, tmp_path):
-    sweep, ref = reference_16
+@pytest.fixture(scope="module")
+def reference_128(tmp_path_factory):
+    """Long enough (one worker, ~10 ms a run) that Ctrl-C always lands mid-sweep."""
+    d = tmp_path_factory.mktemp("ref128")
+    sweep = _sweep(d, e="[0.76, 0.78, 0.80, 0.82, 0.84, 0.86, 0.88, 0.90]", n=16, eps="3 %")
+    out = d / "ref.h5"
+    run_sweep(load_sweep(sweep), out, workers=1, layout="per-run")
+    return sweep, out
+
+
+def test_ctrl_c_keeps_the_journal(reference_128, tmp_path):
+    sweep, ref = reference_128
     out = tmp_path / "c.h5"
-    proc = _start(sweep, out, "-j", "1")
+    proc = _start(sweep, out, "-j", "1", "--layout", "per-run")
     jdir = journal_dir(out)
     _wait_for_entries(proc, jdir, 2)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    if proc.returncode == 0:
-        pytest.skip("the sweep finished before Ctrl-C arrived")
+    assert proc.returncode != 0, "the sweep finished before Ctrl-C arrived: make it longer"
     assert proc.returncode == 130, err
     assert "run the same command with --resume" in err
     assert not out.exists() and len(list(jdir.glob("[0-9]*.h5"))) >= 2
-    res = _cli(sweep, "-o", out, "--resume", "-q", "-j", "1")
+    res = _cli(sweep, "-o", out, "--resume", "-q", "-j", "1", "--layout", "per-run")
     assert res.exit_code == 0, res.output
     _runs_equal(ref, out)
 
