@@ -75,3 +75,29 @@ def test_small_and_large_differ_in_the_sign_of_the_dilatancy():
     small = min(_dilatancy(st.data).min() for st in _run("small"))
     large = max(-_dilatancy(st.data).min() for st in _run("large"))
     assert small > 0.04 and large > 0.05
+
+
+def test_quasi_isobaric_small_amplitude_coil():
+    """Fig. butterfly1 (b): with the radial stress held, p follows q/3; unloading swells
+    the sample, so every cycle is a loop in e against eps_q (the isobaric sawtooth above
+    only contracts), and the loops drift by shrinking amounts."""
+    result = run_scene(build_scene(load_protocol("quasi_isobaric_cyclic")))
+    assert result.ok
+    stages = result.samples[0].stages
+    assert len(stages) == 8
+    for st in stages:
+        d = st.data
+        assert np.abs(d["sigma_r"] / 5e5 - 1).max() < 1e-5  # radial stress held
+        loading = "_load" in st.spec.name
+        assert np.all((np.diff(d["eps_v"]) > 0) == loading), st.spec.name  # in, then out
+        assert np.all((np.diff(d["eps_q"]) > 0) == loading), st.spec.name
+        assert np.ptp(d["p"]) > 0.06 * 5e5  # p is not held: it moves with q/3
+    ends = [st.data for st in stages[1::2]]
+    ev = np.array([0.0] + [d["eps_v"][-1] for d in ends])
+    eq = np.array([0.0] + [d["eps_q"][-1] for d in ends])
+    assert np.all(np.diff(ev) > 0) and np.all(np.diff(ev, 2) < 0), ev
+    assert np.all(np.diff(eq) > 0) and np.all(np.diff(eq, 2) < 0), eq
+    # a loop, not a sawtooth: the swelling on unloading is a sizeable part of the loading
+    swell = [stages[k].data["eps_v"][0] - stages[k].data["eps_v"][-1] for k in range(1, 8, 2)]
+    contract = [stages[k].data["eps_v"][-1] - stages[k].data["eps_v"][0] for k in range(0, 8, 2)]
+    assert min(s / c for s, c in zip(swell, contract)) > 0.3
