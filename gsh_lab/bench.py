@@ -460,6 +460,8 @@ def level_chart(protocols=None, rtol=None, progress=print) -> list[dict]:
             try:
                 if list(LEVELS).index(level) > list(LEVELS).index(chosen.level.name):
                     cmp = compare_levels(chosen, chosen_result, rich=level, rtol=rtol)
+                    if cmp.rich_result is None:  # the richer level refused the scene
+                        raise InputError(cmp.note)
                     other, wall_r, nfev_r = cmp.rich_result, cmp.wall_ratio, cmp.nfev_ratio
                 else:  # a leaner level, forced: compare it against the chosen one
                     lean = build_scene(protocol, level=level, rtol=rtol)
@@ -510,7 +512,7 @@ def plot_level_chart(rows: list[dict], png: Path) -> None:
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(11, 7.5), sharex=True)
     width = 0.8 / max(len(levels), 1)
     for k, level in enumerate(levels):
-        xs, cost, diff, chosen = [], [], [], []
+        xs, cost, diff, chosen, done = [], [], [], [], []
         for i, sc in enumerate(scenes):
             r = next((r for r in rows if r["scene"] == sc and r["level"] == level), None)
             if r is None or not r["wall_ratio"] == r["wall_ratio"]:
@@ -519,20 +521,27 @@ def plot_level_chart(rows: list[dict], png: Path) -> None:
             cost.append(r["wall_ratio"])
             d = [r[f"diff_{v}"] for v in ("q", "eps_v", "void_ratio")
                  if r[f"diff_{v}"] == r[f"diff_{v}"]]
-            diff.append(max(d) if d else np.nan)
             chosen.append(r["chosen"] == level)
+            done.append(r["status"] == "completed")
+            # the chosen level differs from itself by 0; a run that stopped has no difference
+            diff.append(max(d) if d and done[-1] and not chosen[-1] else np.nan)
         bars = ax1.bar(xs, cost, width, label=level)
-        ax2.bar(xs, np.maximum(diff, 1e-16), width, color=bars.patches[0].get_facecolor()
-                if bars.patches else None)
-        for x, c in zip(xs, chosen):
-            if c:
-                ax1.annotate("chosen", (x, 1.0), ha="center", va="bottom", fontsize=6,
-                             rotation=90)
+        color = bars.patches[0].get_facecolor() if bars.patches else None
+        for bar, ok in zip(bars.patches, done):
+            if not ok:
+                bar.set_hatch("///")
+                bar.set_alpha(0.5)
+        ax2.bar(xs, np.maximum(diff, 1e-16), width, color=color)
+        for x, c, ok in zip(xs, chosen, done):
+            if c or not ok:
+                ax1.annotate("chosen" if c else "stopped", (x, 1.0 if c else 0.1), ha="center",
+                             va="bottom", fontsize=6, rotation=90)
     ax1.set_yscale("log")
     ax1.set_ylabel("wall time / chosen level's")
     ax1.axhline(1.0, color="k", lw=0.5)
     ax1.legend(fontsize=8)
-    ax1.set_title("Model levels per shipped scene: cost and what the level changes")
+    ax1.set_title("Model levels per shipped scene: cost and what the level changes\n"
+                  "(hatched: the run stopped; no bar: the level cannot describe the scene)")
     ax2.set_yscale("log")
     ax2.set_ylabel("max relative difference\nof q, eps_v, e to chosen")
     ax2.set_xticks(range(len(scenes)))

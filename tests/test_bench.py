@@ -75,8 +75,8 @@ def test_level_chart_covers_every_level_of_a_scene(tmp_path):
     from gsh_lab.bench import level_chart, plot_level_chart
     from gsh_lab.models import LEVELS
 
-    rows = level_chart(["drained_triaxial", "creep"], rtol=1e-5, progress=None)
-    for scene in ("drained_triaxial", "creep"):
+    rows = level_chart(["drained_triaxial", "creep", "shear_jamming"], rtol=1e-5, progress=None)
+    for scene in ("drained_triaxial", "creep", "shear_jamming"):
         mine = {r["level"]: r for r in rows if r["scene"] == scene}
         assert set(mine) == set(LEVELS)
         chosen = mine[mine[next(iter(mine))]["chosen"]]
@@ -87,5 +87,9 @@ def test_level_chart_covers_every_level_of_a_scene(tmp_path):
     assert 1e-3 < tri["relaxational"]["diff_q"] < 0.2
     creep = {r["level"]: r for r in rows if r["scene"] == "creep"}
     assert creep["hypoplastic"]["status"] == "cannot describe" and creep["hypoplastic"]["note"]
+    # a richer level can refuse a scene too ('unjammed' exists on the hypoplastic level only)
+    jam = {r["level"]: r for r in rows if r["scene"] == "shear_jamming"}
+    assert jam["relaxational"]["status"] == "cannot describe" and "unjammed" in jam[
+        "relaxational"]["note"]
     plot_level_chart(rows, tmp_path / "levels.png")
     assert (tmp_path / "levels.png").stat().st_size > 1000

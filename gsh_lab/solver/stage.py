@@ -233,10 +233,8 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
 
     grid_nfev = [0]
 
-    T0, Y0 = np.array([t0]), y0[:, None]  # one object, so batch functions can share work
-    for ev in events:
-        g0 = ev.batch(T0, Y0)[0] if ev.batch is not None else ev.function(t0, y0)
-        if already_met(ev, g0):
+    for ev in events:  # the planned until event is not met at the start: its crossing is later
+        if ev.name != planned_event and already_met(ev, ev.function(t0, y0)):
             return fallback("an event holds at the stage start")
     t = output_times(t0, t_end, *output)
     fun = getattr(system, "rhs_grid", None) or getattr(system, "rhs_list", system.rhs)
