@@ -543,6 +543,7 @@ def plot_level_chart(rows: list[dict], png: Path) -> None:
     ax1.set_title("Model levels per shipped scene: cost and what the level changes\n"
                   "(hatched: the run stopped; no bar: the level cannot describe the scene)")
     ax2.set_yscale("log")
+    ax2.set_ylim(1e-16, 10.0)  # fixed: also when no level differs (nothing to log-scale)
     ax2.set_ylabel("max relative difference\nof q, eps_v, e to chosen")
     ax2.set_xticks(range(len(scenes)))
     ax2.set_xticklabels(scenes, rotation=35, ha="right", fontsize=8)

@@ -97,10 +97,17 @@ def test_refuses_to_overwrite_without_flag(tmp_path):
     assert res.exit_code == 0 and h5py.is_hdf5(out)
 
 
+def _default_sigint():
+    # a background job of a non-interactive shell (as CI may run us) inherits SIGINT ignored,
+    # and Python then never turns Ctrl-C into KeyboardInterrupt: restore the default
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(sweep: Path, out: Path, *extra) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "gsh_lab", "sweep", str(sweep), "-o", str(out), *extra],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        preexec_fn=_default_sigint)
 
 
 def _wait_for_entries(proc, jdir: Path, n: int, timeout=120.0) -> int:
