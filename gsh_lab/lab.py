@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from gsh_lab.models.axisymmetric import reduce_system
+from gsh_lab.models.base import Kernel
 from gsh_lab.models.element import SPRING, STRAIN_RATE, STRESS, Drive, ElementSystem, to_user
 from gsh_lab.observables import VARIABLES
 from gsh_lab.protocol.schema import Condition, StageSpec
@@ -79,6 +80,9 @@ class RunResult:
         return all(s.ok for s in self.samples)
 
 
+#: dimensionless outputs made of stresses (rate-dependent where the stress is viscous)
+STRESS_RATIOS = frozenset({"stress_ratio", "q_over_sigma_r", "tau_over_sigma_n",
+                           "principal_stress_angle"})
 #: outputs that need the solved strain rates (the rest are functions of the state alone)
 RATE_DEPENDENT = frozenset({"T_g", "viscous_shear_stress", "viscous_pressure"})
 
@@ -159,7 +163,11 @@ def _condition_event(cond: Condition, system, params) -> Event:
         def g(t, y):
             return t - cond.value
     else:
-        needs_rates = cond.variable in RATE_DEPENDENT
+        # with a viscous stress (dense flow) every stress output depends on the rates too
+        needs_rates = cond.variable in RATE_DEPENDENT or (
+            getattr(type(system.kernel), "viscous_stress", Kernel.viscous_stress)
+            is not Kernel.viscous_stress
+            and (VARIABLES[cond.variable][0] == "pressure" or cond.variable in STRESS_RATIOS))
 
         def g(t, y):
             return observe(system, params, t, y, needs_rates)[cond.variable] - cond.value
@@ -371,7 +379,7 @@ def _planned_end(stage: StageSpec, system, y, t: float, events: list[Event]):
         if (cond.kind == "rises_to" and rate < 0) or (cond.kind == "falls_to" and rate > 0):
             continue
         ev = by_name.get(f"until_{cond.variable}")
-        if ev is not None:
+        if ev is not None and gap / rate <= MAX_STAGE_DURATION:  # else: the time bound first
             ends.append((t + gap / rate, ev.name, ev.message))
     return min(ends, key=lambda e: e[0]) if ends else None
 

@@ -129,6 +129,7 @@ def test_whole_stages_agree_with_the_general_path(method):
     for sa, sb in zip(a.samples, b.samples):
         ta, tb = sa.stages[0], sb.stages[0]
         assert ta.ok and tb.ok
+        assert ta.stats["method_used"] == tb.stats["method_used"] == method  # no fallback
         assert ta.stats["jacobian"].startswith("symbolic")
         assert tb.stats["jacobian"].startswith("complex-step")
         for key in ("q", "eps_v", "void_ratio", "sigma_r"):

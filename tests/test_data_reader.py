@@ -124,6 +124,18 @@ def test_mapped_plain_csv(tmp_path):
     assert np.allclose(a.eps_v, [0, -0.002, -0.001])  # tension-positive +0.2 % is dilation
     assert a.sigma_r0 == 100e3 and np.allclose(a.sigma_r, 100e3) and a.void_ratio0 == 0.8
     assert np.allclose(a.p, 100e3 + a.q / 3)
+    # sigma_r0 given in the declared (tension-positive) convention: the same test
+    mapping2 = parse_column_mapping({
+        "test_id": "test",
+        "eps_a": {"column": "axial strain", "unit": "%"},
+        "eps_v": {"column": "vol strain", "unit": "%"},
+        "q": {"column": "dev", "unit": "kPa"},
+        "sigma_r0": "-100 kPa", "void_ratio0": 0.8,
+        "sign": "tension_positive", "strain_measure": "logarithmic",
+    }, "map.yaml")
+    a2 = read_mapped_csv(_write(tmp_path, csv_text), mapping2).test("A")
+    assert a2.sigma_r0 == 100e3 and np.allclose(a2.sigma_r, 100e3)
+    assert np.allclose(a2.p, a.p)
 
 
 def _one_line_error(func, *args):

@@ -31,19 +31,23 @@ def _run(name, method):
     result = run_scene(build_scene(load_protocol(name), method=method, rtol=RTOL))
     stages = [st for s in result.samples for st in s.stages]
     return ([st.status for st in stages], sum(st.stats.get("nfev", 0) for st in stages),
-            result.scene.level.name)
+            stages)
 
 
 def _reference(name):
     if name not in _REFERENCE:
-        _REFERENCE[name] = _run(name, None)  # the default (auto) method
+        _REFERENCE[name] = _run(name, "LSODA")  # the stepping loop: no grid, no fallback
     return _REFERENCE[name]
 
 
 @pytest.mark.parametrize("name, method", _cases())
 def test_method_finishes_the_scene_within_an_nfev_cap(name, method):
-    statuses, nfev_auto, _ = _reference(name)
-    got, nfev, _ = _run(name, method)
+    statuses, nfev_ref, _ = _reference(name)
+    got, nfev, stages = _run(name, method)
+    if method == "odeint":  # on the fast path a completed stage ran on the grid, no fallback
+        for st in stages:
+            if st.status == "completed" and st.stats.get("jacobian", "").startswith("symbolic"):
+                assert st.stats["method_used"] == "odeint", (st.spec.name, st.stats["method_used"])
     assert got == statuses, (method, got, statuses)  # same outcome, stage by stage
-    cap = 6 * nfev_auto + 200
-    assert nfev <= cap, (method, nfev, nfev_auto)
+    cap = 6 * nfev_ref + 200
+    assert nfev <= cap, (method, nfev, nfev_ref)

@@ -11,8 +11,8 @@ from gsh_lab.cli import cli
 from gsh_lab.resources import shipped_files
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-#: entries whose protocols are being written by others; enabled by shipping the protocol
-PENDING = {"cyclic_butterfly": "isobaric_cyclic", "dense_flow_rheology": "dense_flow_rheology"}
+#: the figures whose protocols came last; now shipped, so no figure is exempt any more
+LATE = {"cyclic_butterfly": "isobaric_cyclic", "dense_flow_rheology": "dense_flow_rheology"}
 
 
 def _figures(*args):
@@ -22,15 +22,14 @@ def _figures(*args):
 def test_registry_names_the_paper_figure_and_shipped_protocols():
     shipped = shipped_files("protocols")
     assert {"fig2_load_unload", "fig3_approach_critical", "fig3b_vibration", "triaxial",
-            "creep"} | set(PENDING) == set(figures.FIGURES)
+            "creep"} | set(LATE) == set(figures.FIGURES)
     for name, spec in figures.FIGURES.items():
         assert spec.caption.startswith(("Paper Fig.", "Creep", "Dense-flow")), name
         assert "Paper" in spec.paper_figure and ("Fig." in spec.paper_figure
                                                  or "Sec." in spec.paper_figure)
         missing = figures.missing_protocols(spec)
         assert missing == [p for p in spec.protocols if p not in shipped]
-        if name not in PENDING:
-            assert missing == [], f"{name}: protocol(s) {missing} not shipped"
+        assert missing == [], f"{name}: protocol(s) {missing} not shipped"
 
 
 def test_only_one_fast_figure_writes_its_png(tmp_path):
@@ -72,14 +71,11 @@ def test_unshipped_protocol_is_skipped_with_a_message(tmp_path, monkeypatch):
     assert "future" in _figures("--list").output
 
 
-def test_pending_entries_are_listed_and_skip_cleanly():
+def test_late_entries_are_listed_with_their_protocols():
     listing = _figures("--list").output
-    for name, proto in PENDING.items():
+    for name, proto in LATE.items():
         assert name in listing and proto in listing
-        spec = figures.FIGURES[name]
-        if figures.missing_protocols(spec):
-            assert f"{name}" in figures.skip_message(spec)
-            assert proto in figures.skip_message(spec)
+        assert figures.missing_protocols(figures.FIGURES[name]) == []
 
 
 @pytest.mark.parametrize("args, expected", [

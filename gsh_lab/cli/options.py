@@ -57,7 +57,7 @@ level_option = click.option(
 )
 method_option = click.option(
     "--method", default=None, metavar="METHOD",
-    help="Integration method (auto, LSODA, Radau, BDF, RK45, DOP853).",
+    help="Integration method (auto, odeint, LSODA, Radau, BDF, RK45, DOP853).",
 )
 rtol_option = click.option(
     "--rtol", default=None, type=float, help="Relative tolerance; overrides the protocol's."

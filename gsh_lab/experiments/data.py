@@ -526,7 +526,9 @@ def read_mapped_csv(path: str | Path, mapping: ColumnMapping) -> Dataset:
                     raise InputError(f"{key} changes within test '{tid}'", source,
                                      f"row {linenos[i]}, column '{mapping.columns[key][0]}'")
         sign = -1.0 if mapping.sign == "tension_positive" else 1.0
-        sigma_r = col.get("sigma_r", np.full(len(recs), sign * initial["sigma_r0"]))
+        # sigma_r0 may be given as a magnitude or in the declared convention: the radial
+        # stress column it stands in for is in the declared convention either way
+        sigma_r = col.get("sigma_r", np.full(len(recs), sign * abs(initial["sigma_r0"])))
         sigma_a = col["sigma_a"] if "sigma_a" in col else sigma_r + col["q"]
         eps_v = col.get("eps_v", np.full(len(recs), np.nan))
         _check_increasing(sign * col["eps_a"], linenos, source, mapping.columns["eps_a"][0])

@@ -577,6 +577,7 @@ def run_sample_tensor(scene, plan):
     """Run one sample through every stage on the tensor element (the counterpart of
     :func:`gsh_lab.lab.run_sample`, with the same statuses, events and messages)."""
     from gsh_lab import lab
+    from gsh_lab.solver.methods import METHODS
     from gsh_lab.solver.stage import COMPLETED, FAILED, SKIPPED, STOPPED, Event, integrate_stage
 
     level, params = scene.level, scene.params
@@ -642,12 +643,19 @@ def run_sample_tensor(scene, plan):
             t_bound, end_msg = t + stage.duration, "reached the stage duration"
         else:
             t_bound, end_msg = t + lab.MAX_STAGE_DURATION, "reached the time bound"
+        method, why = scene.method, None
+        if METHODS[method].grid:  # no grid path (planned end, vectorised events) here yet
+            method, why = METHODS[method].fallback, (
+                f"{METHODS[scene.method].fallback} (the tensor element runs {scene.method}'s "
+                "fallback: it has no grid path)")
         try:
             integ = integrate_stage(
-                system, y, t, t_bound, scene.method, scene.rtol, scene.atol, events,
+                system, y, t, t_bound, method, scene.rtol, scene.atol, events,
                 max_steps=settings.max_steps, stop_message=end_msg,
                 residual_limit=max(1e-3, 10.0 * scene.rtol),
             )
+            if why:
+                integ.stats["method_used"] = why
         except (ArithmeticError, ValueError) as exc:
             results.append(lab.StageResult(
                 stage, index, FAILED, f"numerical error at the stage start: {exc}", None))
