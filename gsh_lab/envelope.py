@@ -42,6 +42,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from gsh_lab.errors import InputError
+from gsh_lab.fileio import save_figure
 from gsh_lab.models.element import STRAIN_RATE, STRESS, Drive, ElementSystem
 from gsh_lab.solver.methods import METHODS
 from gsh_lab.solver.stage import COMPLETED, Event, integrate_stage
@@ -380,6 +381,8 @@ def plot_envelopes(path, envelopes, title=""):
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    try:
+        save_figure(fig, path)
+    finally:
+        plt.close(fig)
     return path

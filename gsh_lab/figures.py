@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gsh_lab.fileio import save_figure
 from gsh_lab.result import plot as rplot
 
 
@@ -75,8 +76,10 @@ def _suptitle(fig, spec: FigureSpec, results) -> None:
 def _finish(fig, canvas_notes, spec: FigureSpec, png_path: Path, extra=()) -> None:
     plt = rplot._pyplot()
     rplot._footnote(fig, canvas_notes, [spec.caption, *extra])
-    fig.savefig(png_path, dpi=110)
-    plt.close(fig)
+    try:
+        save_figure(fig, png_path, dpi=110)
+    finally:
+        plt.close(fig)
 
 
 def _dense_loose_styles(runs: dict) -> dict:

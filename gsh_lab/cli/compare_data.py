@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import click
@@ -21,18 +19,7 @@ from gsh_lab.cli.options import (
     params_option,
 )
 from gsh_lab.errors import InputError
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+from gsh_lab.fileio import atomic_output, atomic_write
 
 
 def _jsonable(obj):
@@ -47,20 +34,12 @@ def _jsonable(obj):
 
 
 def write_json(path: Path, data: dict) -> None:
-    _atomic_write(path, json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
+    atomic_write(path, json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
 
 
 def save_plot(path: Path, draw) -> None:
     """``draw(tmp_path)`` writes the figure; it lands at ``path`` only when complete."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        draw(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_output(path, draw)
 
 
 def check_plot_name(path: Path | None) -> None:
@@ -223,7 +202,7 @@ def _make_protocol(inputs, output, test_ids, parameter_set, density_from, rtol, 
     scene = build_scene(protocol_for_tests(tests, dataset, **kw))  # validates: exit 2 first
     for w in scene.warnings:
         click.echo(f"warning: {w}", err=True)
-    _atomic_write(output, protocol_text(tests, dataset, **kw))
+    atomic_write(output, protocol_text(tests, dataset, **kw))
     if not quiet:
         click.echo(f"wrote {output}: {len(tests)} sample(s) "
                    f"({', '.join(t.test_id for t in tests)}); run it with gsh-lab run {output} "

@@ -41,8 +41,6 @@ that ends on a bound (flagged ``at_bound``).
 from __future__ import annotations
 
 import datetime as _dt
-import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -586,14 +584,7 @@ def write_parameter_set(path: str | Path, result: FitResult, name: str | None = 
             "# values; the others are copied from the start set with their provenance).\n"
             + yaml.safe_dump(data, sort_keys=False, width=100, allow_unicode=True))
     parse_parameter_set(yaml.safe_load(text), text, path.name)  # loads back, or raises
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    from gsh_lab.fileio import atomic_write
+
+    return atomic_write(path, text)
 

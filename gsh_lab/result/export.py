@@ -31,8 +31,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -134,14 +132,9 @@ def _csv_text(header: list[str], columns: list[str], blocks) -> str:
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    from gsh_lab.fileio import atomic_write
+
+    atomic_write(path, text, newline="")
 
 
 def csv_targets(runs: dict, out: str | Path) -> list[Path]:

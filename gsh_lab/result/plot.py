@@ -57,6 +57,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gsh_lab.fileio import save_figure
 from gsh_lab.observables import VARIABLES
 
 KINDS = ("triaxial", "stress-path", "cyclic", "creep", "time")
@@ -490,8 +491,10 @@ def draw(runs: dict, info: dict, png_path, kind="auto", x=None, y=None, title=No
     fig.suptitle(_title(info, label, title))
     _footnote(fig, canvas.notes, extra)
     png_path = Path(png_path)
-    fig.savefig(png_path, dpi=dpi)
-    plt.close(fig)
+    try:
+        save_figure(fig, png_path, dpi=dpi)
+    finally:
+        plt.close(fig)
     return png_path
 
 

@@ -216,22 +216,11 @@ def entry_name(plan: SweepPlan, outcomes: list[RunOutcome]) -> str:
 
 
 def atomic_write(path: Path, parts) -> None:
-    """Write the bytes ``parts`` (one or several buffers) to ``path`` under a temporary
-    name in the same folder and rename it: the file is complete or absent."""
-    import os
-    import tempfile
+    """Write the bytes ``parts`` (one or several buffers) to ``path`` atomically
+    (:func:`gsh_lab.fileio.atomic_write`)."""
+    from gsh_lab.fileio import atomic_write as write
 
-    if isinstance(parts, (bytes, bytearray, memoryview)):
-        parts = [parts]
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            for part in parts:
-                fh.write(part)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write(path, parts)
 
 
 #: a packed journal entry (version 2) starts with these bytes

@@ -1,0 +1,44 @@
+"""Atomic writes: complete or absent, never half-written, no temporary file left behind."""
+
+import pytest
+
+from gsh_lab.fileio import atomic_output, atomic_write, save_figure
+
+
+def test_text_bytes_and_buffers(tmp_path):
+    assert atomic_write(tmp_path / "a.txt", "é\n").read_text(encoding="utf-8") == "é\n"
+    assert atomic_write(tmp_path / "b.bin", b"xy").read_bytes() == b"xy"
+    assert atomic_write(tmp_path / "c.bin", [b"x", memoryview(b"yz")]).read_bytes() == b"xyz"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "b.bin", "c.bin"]
+
+
+def test_an_interrupted_write_leaves_the_old_file_and_no_temporary(tmp_path):
+    target = tmp_path / "out.png"
+    target.write_bytes(b"old")
+
+    def half(tmp):
+        with open(tmp, "wb") as fh:
+            fh.write(b"half")
+        raise KeyboardInterrupt  # Ctrl-C in the middle of writing
+
+    with pytest.raises(KeyboardInterrupt):
+        atomic_output(target, half)
+    assert target.read_bytes() == b"old"
+    assert [p.name for p in tmp_path.iterdir()] == ["out.png"]
+
+
+def test_save_figure_writes_the_format_of_the_suffix(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure()
+    try:
+        png = save_figure(fig, tmp_path / "f.png")
+        pdf = save_figure(fig, tmp_path / "f.pdf")
+    finally:
+        plt.close(fig)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert pdf.read_bytes()[:5] == b"%PDF-"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.pdf", "f.png"]
