@@ -12,7 +12,7 @@ the unknown rate is explicit, and so is the whole right-hand side. Its
 Jacobian is differentiated symbolically here and printed as straight-line
 code (common subexpressions eliminated), once per branch.
 
-Run from the repository root::
+Run from the repository root (``pip install ".[dev]"`` provides sympy)::
 
     python tools/generate_axisymmetric.py
 

@@ -4,7 +4,7 @@ Right-hand side, Jacobian and control determinant of the axisymmetric
 hypoplastic element (reduced state eps_a, eps_r, u_a, u_r; tension-positive),
 one function per branch s = sign(v_a - v_r). See gsh_lab/models/axisymmetric.py.
 
-generator sha256: 7cd7019f8103a777faa7abc15bd6091f88cf7adb275b3183b864c43d56f097de
+generator sha256: 68d5605837a593505754e7d2d34cfd75662158a16e35951c5596d22f0310cb6a
 """
 
 # ruff: noqa
