@@ -115,28 +115,9 @@ def test_solver_giving_up_keeps_what_was_integrated(method):
     assert np.all(np.isfinite(y))
 
 
-def test_events_are_located_precisely():
-    """An until event lands on its value to rounding, with any method."""
-    for method in ("RK45", "DOP853", "Radau", "BDF", "LSODA"):
-        ev = Event("t_half", lambda t, y: y[0] - 0.5, -1, "until", "y fell to 0.5")
-
-        class Decay:
-            def rhs(self, t, y):
-                return -y
-
-            def jacobian(self, t, y):
-                return np.array([[-1.0]])
-
-            def residual(self, t, y):
-                return 0.0
-
-        integ = integrate_stage(Decay(), [1.0], 0.0, 10.0, method, 1e-8, 1e-12, [ev])
-        assert integ.event == "t_half"
-        assert integ.y_end[0] == pytest.approx(0.5, abs=1e-13)
-        assert integ.t_end == pytest.approx(math.log(2.0), rel=1e-6)
-
-
 class _Decay:
+    """dy/dt = -y: y = exp(-t)."""
+
     def rhs(self, t, y):
         return -y
 
@@ -145,6 +126,16 @@ class _Decay:
 
     def residual(self, t, y):
         return 0.0
+
+
+def test_events_are_located_precisely():
+    """An until event lands on its value to rounding, with any method."""
+    for method in ("RK45", "DOP853", "Radau", "BDF", "LSODA"):
+        ev = Event("t_half", lambda t, y: y[0] - 0.5, -1, "until", "y fell to 0.5")
+        integ = integrate_stage(_Decay(), [1.0], 0.0, 10.0, method, 1e-8, 1e-12, [ev])
+        assert integ.event == "t_half"
+        assert integ.y_end[0] == pytest.approx(0.5, abs=1e-13)
+        assert integ.t_end == pytest.approx(math.log(2.0), rel=1e-6)
 
 
 def test_grid_method_runs_on_its_grid_and_falls_back_where_an_event_crosses():
