@@ -45,6 +45,17 @@ Newton's method on the analytic ``d sigmadot/d v`` in the same way). Simple shea
 ``eps_xz`` at rate 0, and holds either ``sigma_yy`` (the normal stress) or the
 height (``eps_yy`` rate 0).
 
+Jacobian
+--------
+:meth:`TensorElementSystem.jacobian` is exact: the partial derivatives at fixed rates
+(``dydot/dy``, ``dydot/dv``, ``dsdot/dy``, ``dsdot/dv``, ``dsigma/dy``) are generated
+with sympy by ``tools/generate_tensor_partials.py`` into
+:mod:`gsh_lab.models._tensor_generated`, and the unknown rates of the held stresses are
+closed by the implicit function theorem at the solved rates. Where a floor of
+:meth:`TensorKernel.prepare` is active (or ``v_s = 0`` on the hypoplastic level) the
+complex-step Jacobian through the rate solve is used instead, and counted; the stage
+statistics (``jacobian``) say which.
+
 :func:`run_sample_tensor` runs a sample through all its stages on this element;
 :func:`gsh_lab.lab.run_sample` dispatches to it when :func:`uses_tensor_element`.
 """
@@ -58,7 +69,7 @@ import numpy as np
 from gsh_lab.errors import InputError
 from gsh_lab.models.base import BreakdownEvent
 from gsh_lab.models.element import STRAIN_RATE, STRESS, Drive, to_user
-from gsh_lab.models.principal import D_MIN, density_and_stiffness
+from gsh_lab.models.principal import D_MIN, R_MIN, density_and_stiffness
 
 #: Voigt order of the six independent components
 COMPONENTS = ("xx", "yy", "zz", "yz", "xz", "xy")
@@ -112,6 +123,44 @@ class TensorKernel:
         self.base = base
         self.relaxational = type(base) is RelaxationalKernel
         self.n_state = 13 if self.relaxational else 12
+        self._generated = {}
+
+    def generated(self, Ta2=0.0):
+        """``(partials, stress_partials)`` of :mod:`gsh_lab.models._tensor_generated` over
+        this kernel's constants (written by ``tools/generate_tensor_partials.py``):
+        ``partials(y, v) -> ydot, sdot, dydot/dy, dydot/dv, dsdot/dy, dsdot/dv`` at fixed
+        rates ``v``, ``stress_partials(y) -> sigma, dsigma/dy``; physical domain only
+        (no floors)."""
+        key = float(Ta2)
+        if key not in self._generated:
+            from gsh_lab.models._tensor_generated import build
+
+            k = self.base
+
+            def g(name):
+                return float(getattr(k, name, 0.0))  # constants of the other level: unused
+
+            self._generated[key] = build(
+                k.x0, k.B0, k.xb, k.nB, k.inv_BA, k.ab0, k.a_alpha, k.a10, k.a_alpha1,
+                k.inv_ratio, 1.0 if k.alpha1_term else 0.0, g("lf0"), g("k_lf"), g("L0"),
+                g("k_l"), g("F0"), g("k_f2"), g("RT0"), g("k_R"), g("g01"), g("Talpha"),
+                g("z"), key, self.relaxational)
+        return self._generated[key]
+
+    def in_generated_domain(self, y, v, Ta2=0.0) -> bool:
+        """True where the generated partials describe the kernel: no floor of
+        :meth:`prepare` active (``r``, ``x - x_bar`` >= ``R_MIN``, ``Delta`` >= ``D_MIN``,
+        ``T_g`` above its floor and, with ``T_a``, above ``_T_REG T_a``) and, on the
+        hypoplastic level, ``v_s > 0`` (``T_g = f |v_s|`` is not differentiable at 0)."""
+        k = self.base
+        x = k.x0 * math.exp(-(y[0] + y[1] + y[2]))
+        if 1.0 - x < R_MIN or x - k.xb < R_MIN or -(y[6] + y[7] + y[8]) < D_MIN:
+            return False
+        if self.relaxational:
+            T = y[12]
+            return T > _T_FLOOR and not (Ta2 and T <= _T_REG * Ta2**0.5)
+        t3 = (v[0] + v[1] + v[2]) / 3.0
+        return sum(MULT[a] * (v[a] - t3 * _DIAG[a]) ** 2 for a in range(6)) > 0.0
 
     # -- state-only part -------------------------------------------------
     def prepare(self, y, Ta2=0.0):
@@ -294,8 +343,9 @@ class TensorElementSystem:
     drive of an off-diagonal component gives the rate of the tensor component
     ``eps_ij``, compression-positive like every user rate; a stress drive's
     ``weights``, if given, has six entries). Interface as
-    :class:`~gsh_lab.models.element.ElementSystem`: ``rhs``, ``jacobian``
-    (complex-step through the rate solve), ``residual``, ``rates_ok``,
+    :class:`~gsh_lab.models.element.ElementSystem`: ``rhs``, ``jacobian`` (exact: the
+    implicit function theorem on sympy-generated partials, see :meth:`jacobian`),
+    ``jacobian_complex_step`` (through the rate solve), ``residual``, ``rates_ok``,
     ``control_determinant``, plus :meth:`observe` (the outputs).
     """
 
@@ -321,6 +371,8 @@ class TensorElementSystem:
         self.newton_failures = 0
         self.newton_iterations = 0
         self.converged = True
+        self.jacobian_exact = 0  # Jacobians by the implicit function theorem
+        self.jacobian_fallbacks = 0  # ... by complex step (floors active, v_s = 0, no rates)
 
     def target(self, t):
         tau = t - self.t_start
@@ -395,7 +447,69 @@ class TensorElementSystem:
         return np.array(ydot)
 
     def jacobian(self, t, y):
-        """Complex-step Jacobian of :meth:`rhs`, including the solved rates."""
+        """Exact Jacobian of :meth:`rhs` by the implicit function theorem at the solved rates.
+
+        With the held-stress equations ``F(y, v_S) = W sdot(y, v) - goal(y) = 0``,
+        ``goal = rate + kappa (target - W sigma(y))`` (the drift correction),
+
+            dv_S/dy = -(W dsdot/dv_S)^-1 (W dsdot/dy + kappa W dsigma/dy)
+            d ydot/dy = dydot/dy|_v + dydot/dv_S dv_S/dy
+
+        with the partials at fixed ``v`` generated with sympy
+        (:meth:`TensorKernel.generated`). Where those do not describe the kernel
+        (:meth:`TensorKernel.in_generated_domain` false: a floor active, or ``v_s = 0``
+        on the hypoplastic level) or the rate solve did not converge, the
+        complex-step Jacobian (:meth:`jacobian_complex_step`) is returned instead;
+        ``jacobian_exact`` and ``jacobian_fallbacks`` count both.
+        """
+        yl = [float(a) for a in y]
+        out = None
+        try:
+            v = self.solve_rates(t, yl, guess=self._v_cache)[0]
+            if self.converged and self.kernel.in_generated_domain(yl, v, self.Ta2):
+                out = self._implicit_jacobian(yl, v)
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+            out = None
+        if out is None or not np.all(np.isfinite(out)):
+            self.jacobian_fallbacks += 1
+            return self.jacobian_complex_step(t, y)
+        self.jacobian_exact += 1
+        return out
+
+    def _implicit_jacobian(self, y, v):
+        """The implicit-function-theorem Jacobian (see :meth:`jacobian`) at solved ``v``."""
+        partials, stress_partials = self.kernel.generated(self.Ta2)
+        _, _, dyy, dyv, dsy, dsv = partials(y, v)
+        out = np.array(dyy)
+        if self.S:
+            W = np.array(self.W)
+            dF_dv = W @ np.array(dsv)[:, self.S]
+            dF_dy = W @ np.array(dsy)
+            if self.kappa:
+                dF_dy += self.kappa * (W @ np.array(stress_partials(y)[1]))
+            out += np.array(dyv)[:, self.S] @ -np.linalg.solve(dF_dv, dF_dy)
+        return out
+
+    def jacobian_description(self, method) -> str:
+        """What the stage's Jacobians were, for the stage statistics (``"jacobian"``)."""
+        from gsh_lab.solver.methods import METHODS
+
+        if not METHODS[method].uses_jacobian:
+            return f"not used ({method} takes no Jacobian)"
+        n, fb = self.jacobian_exact, self.jacobian_fallbacks
+        why = "(a kernel floor active, v_s = 0, or the rates not solved)"
+        if fb and not n:
+            return f"complex-step of the closed right-hand side; {fb} evaluated {why}"
+        text = ("exact (implicit function theorem at the solved rates on sympy-generated "
+                "partials, tools/generate_tensor_partials.py)")
+        if not fb:
+            return f"{text}; {n} evaluated" if n else f"{text}; none evaluated in this stage"
+        return (f"{text} for {n} of {n + fb} evaluations; complex-step of the closed "
+                f"right-hand side for the other {fb} {why}")
+
+    def jacobian_complex_step(self, t, y):
+        """Complex-step Jacobian of :meth:`rhs`, including the solved rates (one complex
+        Newton solve per state component; exact to rounding)."""
         n = len(y)
         out = np.empty((n, n))
         yc = [complex(a) for a in y]
@@ -656,6 +770,9 @@ def run_sample_tensor(scene, plan):
             )
             if why:
                 integ.stats["method_used"] = why
+            integ.stats["jacobian"] = system.jacobian_description(method)
+            integ.stats["jacobian_exact"] = system.jacobian_exact
+            integ.stats["jacobian_fallbacks"] = system.jacobian_fallbacks
         except (ArithmeticError, ValueError) as exc:
             results.append(lab.StageResult(
                 stage, index, FAILED, f"numerical error at the stage start: {exc}", None))
