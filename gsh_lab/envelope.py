@@ -29,6 +29,10 @@ two half-ellipses (``(L + N g) d`` and ``(L - N g) d`` for probes on either side
 of the isotropic direction, ``g = d|v_s|/dv``) joined on the isotropic axis;
 the fitted single ellipse is an approximation whose residual says how good.
 
+Levels: hypoplastic and relaxational. The dense-flow level is refused: its stress
+depends on the strain rate (viscous stress [2c-2, 2c-2a]), which the probes' read-out
+from the state stress would omit.
+
 Coordinates: compression-positive; the Rendulic plane's horizontal axis is
 ``sqrt(2)`` times the radial component, the vertical axis the axial one;
 ``theta`` and the orientation are measured from the horizontal axis.
@@ -236,6 +240,12 @@ def response_envelope(scene, sample: str | None = None, after: str | None = None
     ``size``: norm of the probe increments (strain, default 1e-4; stress [Pa], default
     1 percent of the mean stress). ``after``: the stage whose end state is probed.
     """
+    if scene.level.name == "dense_flow":  # refused before anything runs
+        raise InputError(
+            "response envelopes are not available on the dense-flow level: a probe's response "
+            "is read from the state stress, without the viscous stress (-zeta1 T_g v_ll, "
+            "-eta1 T_g v*_ij) its rate adds; probe on the relaxational level (--level "
+            "relaxational)", path="--level")
     if space not in SPACES:
         raise InputError(f"unknown probe space {space!r}; expected one of: {', '.join(SPACES)}",
                          path="--space")

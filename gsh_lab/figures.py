@@ -285,13 +285,62 @@ def draw_butterfly(results, png_path, spec) -> None:
         "e0 = the initial void ratio; stresses in kPa, strains in %, compression-positive."])
 
 
+#: the constant-pressure panel of the rheology figure: set II at this mean stress shows the
+#: shear-stress minimum (set I's critical states at 125 kPa lie below rho_lp)
+RHEOLOGY_CONSTANT_P = ("II", 125e3)
+
+
+def stationary_shear_at_pressure(params, P: float, v_s) -> tuple[np.ndarray, np.ndarray]:
+    """Stationary simple shear at mean stress ``P`` [Pa] and shear rates ``v_s`` [1/s] from the
+    closed form :func:`gsh_lab.models.dense_flow.stationary_shear` [3b-17]: the density
+    ``rho/rho_cp`` where the stationary ``P`` equals the held one (a stationary state at
+    constant ``P`` has ``v_ll = 0``, so it is the constant-density state at that density),
+    and ``sigma_s`` [Pa] there. NaN where no density in ``(rho_lp, rho_cp)`` holds ``P``."""
+    from scipy.optimize import brentq
+
+    from gsh_lab.models.dense_flow import stationary_shear
+
+    xs, sig = [], []
+    lo, hi = params.rho_lp_ratio + 1e-9, 1.0 - 1e-9
+    for v in np.atleast_1d(v_s):
+        def excess(x, v=float(v)):
+            return stationary_shear(params, x, v)["P"] - P
+        try:
+            x = brentq(excess, lo, hi, xtol=1e-15)
+        except (ValueError, ArithmeticError):  # no sign change: P outside the window
+            xs.append(np.nan)
+            sig.append(np.nan)
+            continue
+        xs.append(x)
+        sig.append(stationary_shear(params, x, float(v))["sigma_s"])
+    return np.array(xs), np.array(sig)
+
+
+def shear_stress_minimum_at_pressure(params, P: float, bracket=(1e-4, 1e3)) -> tuple[float, float]:
+    """``(v_s, sigma_s)`` of the minimum of the stationary shear stress against the rate at
+    constant ``P`` (bounded search in ``log v_s`` inside ``bracket``)."""
+    from scipy.optimize import minimize_scalar
+
+    res = minimize_scalar(lambda lv: stationary_shear_at_pressure(params, P, 10.0**lv)[1][0],
+                          bounds=tuple(np.log10(bracket)), method="bounded",
+                          options={"xatol": 1e-4})
+    return 10.0**res.x, float(res.fun)
+
+
 def draw_rheology(results, png_path, spec) -> None:
-    """Dense-flow rheology: the stationary stress ratio against the shear rate, its minimum
-    marked. One point per completed stage (a rate sweep in steps); a single-stage run uses
-    every output point."""
+    """Dense-flow rheology. (a) The stationary stress ratio against the shear rate from the
+    protocol's run (set I at constant density), its minimum marked if there is one: one point
+    per completed stage (a rate sweep in steps); a single-stage run uses every output point.
+    (b) The stationary shear stress against the rate at constant pressure, set II at 125 kPa
+    (:data:`RHEOLOGY_CONSTANT_P`), computed directly from the closed form
+    (:func:`stationary_shear_at_pressure`), not run: held-p stages run away above 10-30 /s
+    (:mod:`gsh_lab.models.dense_flow`); it shows the shear-stress minimum. (c) The protocol's
+    shear stress against time."""
+    from gsh_lab.material.parameters import load_parameter_set
+
     (_, runs, _), = results
-    fig, axes = _new_figure(1, 2, width=5.5, height=4.2)
-    a, b = axes[0]
+    fig, axes = _new_figure(1, 3, width=4.9, height=4.2)
+    a, c, b = axes[0]
     canvas = rplot._Canvas(runs)
     notes = []
     for sample, stages in runs.items():
@@ -313,14 +362,44 @@ def draw_rheology(results, png_path, spec) -> None:
                 a.plot(v[k], r[k], "v", color="k", ms=10, label=f"{sample}: minimum")
                 notes.append(f"{sample}: minimum sigma_s/p = {r[k]:.4g} at v_s = {v[k]:.3g} /s")
             else:
-                notes.append(f"{sample}: no interior minimum of sigma_s/p over the rates run")
+                notes.append(f"{sample}: no interior minimum of sigma_s/p over the rates run "
+                             "(constant density)")
     a.set(xscale="log", xlabel="shear rate v_s [1/s]", ylabel="stationary sigma_s / p",
-          title="(a) rheology: stress ratio against rate")
+          title="(a) protocol run, constant density:\nstress ratio against rate")
     a.grid(True, alpha=0.3)
     a.legend(fontsize="small")
+
+    set_name, P = RHEOLOGY_CONSTANT_P
+    params = load_parameter_set(set_name)
+    rates = 10.0 ** np.arange(-5.0, 4.0001, 0.05)
+    _, sig = stationary_shear_at_pressure(params, P, rates)
+    v_min, s_min = shear_stress_minimum_at_pressure(params, P)
+    c.plot(rates, sig / 1e3, "-", color="C3", label=f"set {set_name}, p = {P / 1e3:g} kPa")
+    c.plot(v_min, s_min / 1e3, "v", color="k", ms=10, label="minimum")
+    ok = np.isfinite(sig)
+    top = min(np.nanmax(sig), 1.3 * s_min) / 1e3
+    c.set(xscale="log", xlabel="shear rate v_s [1/s]", ylabel="stationary sigma_s [kPa]",
+          ylim=(0.97 * s_min / 1e3, top), xlim=(rates[ok][0], rates[ok][-1]),
+          title="(b) closed form [3b-17], constant pressure:\nshear stress against rate")
+    c.grid(True, alpha=0.3)
+    c.legend(fontsize="small", loc="upper left")
+    inset = c.inset_axes([0.3, 0.42, 0.42, 0.36])  # the shallow minimum, on a log scale
+    above = sig / s_min - 1.0
+    keep = ok & (above > 0)
+    inset.loglog(rates[keep], above[keep], "-", color="C3")
+    inset.plot(v_min, max(np.nanmin(above[keep]), 1e-9), "v", color="k", ms=6)
+    inset.set_ylabel("sigma_s / min - 1", fontsize="x-small")
+    inset.tick_params(labelsize="xx-small")
+    inset.grid(True, alpha=0.3)
+    notes.append(f"(b) set {set_name} at p = {P / 1e3:g} kPa (stationary closed form, density "
+                 f"solved for p): minimum sigma_s = {s_min / 1e3:.4g} kPa at v_s = "
+                 f"{v_min:.3g} /s; {sig[ok][0] / 1e3:.4g} kPa at {rates[ok][0]:.2g} /s, "
+                 f"{sig[ok][-1] / 1e3:.4g} kPa at {rates[ok][-1]:.2g} /s")
+
     canvas.draw(b, "time", "sigma_s")
-    b.set_title("(b) shear stress sigma_s against time")
+    b.set_title("(c) protocol run: shear stress sigma_s against time")
     _suptitle(fig, spec, results)
+    fig.suptitle(fig.get_suptitle() + f"; (b) parameter set {set_name}")
     _finish(fig, canvas.notes + notes, spec, png_path)
 
 
@@ -370,8 +449,12 @@ FIGURES: dict[str, FigureSpec] = {f.name: f for f in (
         "dense_flow_rheology", "Paper Sec. 'The mu-Rheology versus GSH' (label udf)",
         ("dense_flow_rheology",), draw_rheology,
         "Dense-flow rheology (paper Sec. 'The mu-Rheology versus GSH', 'The Dense Flow "
-        "Results of GSH', Eq. 3b-17): the stationary stress ratio sigma_s/p against the "
-        "shear rate, with the minimum of the shear stress as a function of the rate."),
+        "Results of GSH', Eq. 3b-17): (a) the stationary stress ratio sigma_s/p against the "
+        "shear rate at constant density (set I, the protocol's rate steps: no minimum); (b) "
+        "the stationary shear stress against the rate at constant pressure (set II at "
+        "125 kPa, from the closed form): it first falls as alpha, alpha1 and h saturate, then "
+        "rises with P_T and eta1 T_g v_s -- the minimum of the shear stress as a function of "
+        "the rate."),
 )}
 
 

@@ -11,9 +11,12 @@
 #   nearly constant; it would slow as rho approaches rho_cp, where lambda1
 #   vanishes). Lowering T_a tenfold slows the compaction about tenfold -- it
 #   does not reverse; switching it off stops it and the sample keeps the
-#   density it reached. (The paper's memory effect -- a transient reversal
-#   after T_a changes -- needs more than this uniform element shows: here the
-#   whole history is carried by the state.)
+#   density it reached. There is no seismic pressure P_T = g_p T_a^2 on this
+#   level (at T_a = 1e-4 it would be 2e-17 of p), so Delta is the only
+#   pressure and a change of T_a changes only the rate: the paper's memory
+#   effect (Delta jumps when T_a changes, Sec. "History Dependence versus
+#   Hidden Variables") needs P_T comparable to p, i.e. T_a at the agitation of
+#   rapid dense flow: see protocols/memory_effect.yaml.
 #   alpha is kept saturated (T_alpha = 0): with the illustrative T_alpha, the
 #   rise of alpha from 0 when tapping starts under a held stress cannot be
 #   followed by any strain rate (the stage stops at once, saying so) -- the

@@ -93,3 +93,17 @@ def test_unreachable_state_exits_1(tmp_path):
     res = _run(p, "--after", "shear", "--sample", "a", "-o", out)
     assert res.exit_code == 1, res.output
     assert "nothing written" in res.output and not out.exists()
+
+
+@pytest.mark.parametrize("which, extra", [("file", ["--level", "dense_flow"]),
+                                          ("dense_flow_rheology", [])])
+def test_dense_flow_level_is_refused_with_one_line(tmp_path, protocol, which, extra):
+    # forced on the command line, or chosen by the level rule (the shipped rheology scene):
+    # the probes would miss the viscous stress; refused before anything runs
+    out = tmp_path / "e.h5"
+    res = _run(protocol if which == "file" else which, *extra, "-o", out)
+    assert res.exit_code == 2, res.output
+    assert res.output.startswith("error: command line: --level: response envelopes are not "
+                                 "available on the dense-flow level")
+    assert len(res.output.strip().splitlines()) == 1
+    assert not out.exists() and not list(tmp_path.glob(".e.h5*"))

@@ -163,3 +163,40 @@ def test_auto_kind_follows_the_controls(stages, kind):
 def test_plot_triaxial_still_draws(result_file, tmp_path):
     out = rplot.plot_triaxial(result_file, tmp_path / "t.png", title="t")
     assert out.read_bytes()[:8] == PNG_MAGIC
+
+
+SIMPLE_SHEAR = """
+- name: shear
+  control:
+    simple_shear: {rate: 1e-3 /s, normal_stress: hold}
+  until:
+    - {variable: gamma_xy, rises_to: 2 %}
+  output: {points: 21}
+"""
+
+
+def test_run_plot_of_simple_shear_draws_shear_panels(tmp_path):
+    # gsh-lab run --plot (kind auto) on a simple-shear result: tau, tau/sigma_n, eps_v, ...
+    # against gamma_xy, not the triaxial panels
+    proto = tmp_path / "ss.yaml"
+    proto.write_text(protocol_text(
+        "s:\n  density: {density_ratio: 0.9}\n  stress: {xx: 300 kPa, yy: 500 kPa, zz: 300 kPa}",
+        SIMPLE_SHEAR, solver="rtol: 1e-4"))
+    out, png = tmp_path / "ss.h5", tmp_path / "ss.png"
+    res = CliRunner().invoke(cli, ["run", str(proto), "-o", str(out), "--plot", str(png)],
+                             catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+    assert png.read_bytes()[:8] == PNG_MAGIC and png.stat().st_size > 20_000
+    runs = read_result(out)
+    assert rplot.auto_kind(runs) == ("shear", "simple shear (the result has gamma_xy)")
+    (_, _), panels = rplot._panels("shear", runs)
+    assert {x for x, _, _ in panels} == {"gamma_xy"}
+    assert [y for _, y, _ in panels][:3] == ["sigma_xy", "tau_over_sigma_n", "eps_v"]
+    assert {y for _, y, _ in panels} <= set(rplot.variables_in(runs))
+
+
+def test_shear_kind_refuses_a_result_without_gamma_xy(result_file):
+    runs = read_result(result_file)
+    assert rplot.auto_kind(runs)[0] != "shear"
+    with pytest.raises(ValueError, match="needs a simple-shear result"):
+        rplot._panels("shear", runs)

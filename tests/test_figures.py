@@ -141,3 +141,29 @@ def test_rheology_drawing_on_a_rate_step_run(tmp_path):
     png = tmp_path / "rheology.png"
     spec.draw([("r", runs, info)], png, spec)
     assert png.read_bytes()[:8] == PNG_MAGIC
+
+
+def test_rheology_constant_pressure_panel_has_the_shear_stress_minimum():
+    """Panel (b): set II at 125 kPa from the stationary closed form; the density solved for p
+    reproduces p, and the shear stress has an interior minimum against the rate."""
+    import numpy as np
+
+    from conftest import scaled_error
+    from gsh_lab.material.parameters import load_parameter_set
+    from gsh_lab.models.dense_flow import stationary_shear
+
+    name, P = figures.RHEOLOGY_CONSTANT_P
+    params = load_parameter_set(name)
+    rates = 10.0 ** np.arange(-5.0, 4.01, 0.5)
+    xs, sig = figures.stationary_shear_at_pressure(params, P, rates)
+    assert np.all(np.isfinite(sig))
+    for x, v, s in zip(xs, rates, sig):
+        cf = stationary_shear(params, x, v)
+        assert scaled_error(cf["P"], P, 1e-12, 1e-6).max() < 1 and cf["sigma_s"] == s
+    v_min, s_min = figures.shear_stress_minimum_at_pressure(params, P)
+    assert 1e-1 < v_min < 1e2  # interior, where tests/test_dense_flow.py finds it
+    assert s_min <= sig.min() * (1 + 1e-9)
+    assert sig[0] > 1.05 * s_min and sig[-1] > 1.05 * s_min  # falls, then rises
+    # set I at this pressure has no stationary state in its density window: hence set II
+    assert np.all(np.isnan(figures.stationary_shear_at_pressure(load_parameter_set("I"), P,
+                                                                [1.0])[1]))

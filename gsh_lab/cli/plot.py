@@ -9,7 +9,7 @@ import click
 from gsh_lab.cli.options import check_output_path, handles_input_errors, overwrite_option
 from gsh_lab.errors import InputError
 
-_KINDS = ("auto", "triaxial", "stress-path", "cyclic", "creep", "time")
+_KINDS = ("auto", "triaxial", "stress-path", "cyclic", "creep", "time", "shear")
 
 
 def read_result_file(path: Path) -> tuple[dict, dict]:
@@ -46,8 +46,9 @@ def check_variable(name: str, runs: dict, option: str) -> None:
 @click.option("--kind", type=click.Choice(_KINDS), default="auto", show_default=True,
               help="Which plots: triaxial (q, eps_v, e, phi_mob vs eps_a; q-p; e-ln p), "
                    "stress-path, cyclic (hysteresis, butterfly), creep (held stages vs log "
-                   "time), time (vs time: vibration, tapping); auto picks by what the "
-                   "protocol controls.")
+                   "time), time (vs time: vibration, tapping), shear (tau, tau/sigma_n, "
+                   "eps_v, e vs gamma_xy: simple shear); auto picks by what the protocol "
+                   "controls.")
 @click.option("--x", "x", default=None, metavar="VAR",
               help="Plot --y against this variable instead (default time).")
 @click.option("--y", "y", default=None, metavar="VAR",

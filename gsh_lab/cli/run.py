@@ -28,7 +28,8 @@ from gsh_lab.cli.options import (
 @params_option
 @set_option
 @click.option("--plot", "plot_path", type=click.Path(path_type=Path), default=None,
-              help="Also draw q-eps_a, eps_v-eps_a, e-eps_a and the stress path to this PNG.")
+              help="Also draw the standard plots to this image (as `gsh-lab plot --kind auto`: "
+                   "triaxial, cyclic, creep, time or shear panels by the controls).")
 @level_option
 @method_option
 @rtol_option

@@ -28,9 +28,15 @@ compression up), strains in %, stresses in kPa:
 ``time``
     ``q``, ``p``, ``eps_a``, ``eps_v``, void ratio and ``T_g`` against the
     time (vibration, tapping).
+``shear``
+    simple shear (the tensor element): the shear stress ``tau = sigma_xy``,
+    the stress ratio ``tau/sigma_n`` (``sigma_n = sigma_yy``), ``eps_v``, the
+    void ratio, ``sigma_n`` and the principal-stress angle against the
+    engineering shear strain ``gamma_xy``.
 
 ``auto`` (:func:`auto_kind`) picks a kind from what the stages control (read
-from the file's stage attributes): a rate that changes sign between stages
+from the file's stage attributes): a result with ``gamma_xy`` -> ``shear``;
+a rate that changes sign between stages
 -> ``cyclic``; a stage that holds every component without a driving rate ->
 ``creep`` (``time`` if an ambient temperature ``T_a`` acts there); any
 ``T_a`` -> ``time``; otherwise ``triaxial``.
@@ -60,7 +66,7 @@ import numpy as np
 from gsh_lab.fileio import save_figure
 from gsh_lab.observables import VARIABLES
 
-KINDS = ("triaxial", "stress-path", "cyclic", "creep", "time")
+KINDS = ("triaxial", "stress-path", "cyclic", "creep", "time", "shear")
 
 #: derived variable -> (unit, description)
 DERIVED: dict[str, tuple[str, str]] = {
@@ -169,6 +175,10 @@ _LABELS = {
     "eps_r": "radial strain eps_r", "eps_q": "shear strain eps_q",
     "void_ratio_change": "e - e0", "T_g": "granular temperature T_g",
     "q_over_sigma_r": "q / sigma_r", "stage_time": "time in stage t",
+    "gamma_xy": "shear strain gamma_xy", "sigma_xy": "shear stress tau = sigma_xy",
+    "tau_over_sigma_n": "stress ratio tau / sigma_n",
+    "sigma_yy": "normal stress sigma_n = sigma_yy",
+    "principal_stress_angle": "principal stress angle",
 }
 
 
@@ -204,6 +214,8 @@ def _controls(attrs) -> dict:
 
 def auto_kind(runs: dict) -> tuple[str, str]:
     """``(kind, reason)``: the plot kind that suits what the protocol controls."""
+    if any("gamma_xy" in st[2] for stages in runs.values() for st in ran_stages(stages)):
+        return "shear", "simple shear (the result has gamma_xy)"
     signs: dict[str, set] = {}
     held, held_ta, any_ta = False, False, False
     for stages in runs.values():
@@ -406,6 +418,13 @@ def _panels(kind: str, runs: dict):
         if has_tg:
             panels.append(("time", "T_g", {}))
         return (2, 3), panels
+    if kind == "shear":
+        if not any("gamma_xy" in st[2] for stages in runs.values() for st in ran_stages(stages)):
+            raise ValueError("plot kind 'shear' needs a simple-shear result (gamma_xy)")
+        return (2, 3), [("gamma_xy", "sigma_xy", {"legend": True}),
+                        ("gamma_xy", "tau_over_sigma_n", {}), ("gamma_xy", "eps_v", {}),
+                        ("gamma_xy", "void_ratio", {}), ("gamma_xy", "sigma_yy", {}),
+                        ("gamma_xy", "principal_stress_angle", {})]
     raise ValueError(f"unknown plot kind {kind!r}; valid: auto, {', '.join(KINDS)}")
 
 

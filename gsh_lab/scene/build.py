@@ -28,11 +28,15 @@ Model-level rule ("model no more than a scene needs")
   the ``T_g`` they excite; forcing hypoplastic then only warns). ``T_g`` then
   has its own dynamics [Tg2].
 
-* **dense_flow** -- some stage shears so fast that the kinetic pressure matters:
-  ``e_p(rho_0) rate^2 >= DENSE_FLOW_FRACTION p_0`` (1e-3) for some sample
-  (initial density ``rho_0`` and mean stress ``p_0``; ``e_p = g_p f^2`` of
-  [3b-17], ``rate`` as above). With the shipped illustrative values that is
-  about 1e3 /s at 500 kPa (set I). Needs the set's dense-flow parameters
+* **dense_flow** -- some stage shears so fast, or is agitated so strongly, that the
+  kinetic pressure matters: ``e_p(rho_0) rate^2 >= DENSE_FLOW_FRACTION p_0`` (1e-3)
+  or ``g_p(rho_0) T_a^2 >= DENSE_FLOW_FRACTION p_0`` for some sample (initial
+  density ``rho_0`` and mean stress ``p_0``; ``e_p = g_p f^2`` of [3b-17], ``rate``
+  as above; ``P_T = g_p T_g^2`` [2b-5, gc5] with ``T_g = T_a``). With the shipped
+  illustrative values that is about 1e3 /s at 500 kPa (set I), or ``T_a`` about
+  800 (in units of ``f0`` /s) at 100 kPa -- tapping at the agitation of rapid dense
+  flow; the ``T_a`` of the relaxational tapping and vibration scenes (1e-4) gives
+  ``P_T`` some 1e-17 of ``p_0``. Needs the set's dense-flow parameters
   (``b0_rho_cp, b1_rho_cp, a_b1, eta10_over_b0_rho_cp``); without them the row
   does not apply. It covers everything the relaxational level does.
 
@@ -172,9 +176,14 @@ DENSE_FLOW_FRACTION = 1e-3
 
 
 def dense_flow_requirements(protocol: Protocol, params: ParameterSet) -> list[tuple[str, str]]:
-    """Stages fast enough that ``P_T = e_p rate^2`` reaches :data:`DENSE_FLOW_FRACTION`
-    of a sample's initial mean stress: ``(path, reason)`` (module docstring)."""
-    from gsh_lab.models.dense_flow import DENSE_FLOW_PARAMETERS, dense_flow_coefficients
+    """Stages fast enough that ``P_T = e_p rate^2`` -- or agitated enough that
+    ``P_T = g_p T_a^2`` -- reaches :data:`DENSE_FLOW_FRACTION` of a sample's initial mean
+    stress: ``(path, reason)`` (module docstring)."""
+    from gsh_lab.models.dense_flow import (
+        DENSE_FLOW_PARAMETERS,
+        dense_flow_coefficients,
+        kinetic_pressure_coefficient,
+    )
 
     needed = DENSE_FLOW_PARAMETERS + ("f0", "a_b")
     if any(params.get(name) is None for name in needed):
@@ -201,15 +210,22 @@ def dense_flow_requirements(protocol: Protocol, params: ParameterSet) -> list[tu
     out = []
     for stage in protocol.stages:
         rate = _stage_shear_rate(stage, params, moduli)
-        if not rate:
-            continue
-        for x0, p0 in starts:
-            ratio = dense_flow_coefficients(x0, params.values)[0] * rate**2 / p0
-            if ratio >= DENSE_FLOW_FRACTION:
-                out.append((f"{stage.path}.control", f"{stage.path} ({stage.name}) shears at "
-                            f"about {rate:.3g} /s, where P_T = e_p rate^2 reaches {ratio:.2g} "
-                            f"of p0 (>= {DENSE_FLOW_FRACTION:g})"))
-                break
+        if rate:
+            for x0, p0 in starts:
+                ratio = dense_flow_coefficients(x0, params.values)[0] * rate**2 / p0
+                if ratio >= DENSE_FLOW_FRACTION:
+                    out.append((f"{stage.path}.control", f"{stage.path} ({stage.name}) shears "
+                                f"at about {rate:.3g} /s, where P_T = e_p rate^2 reaches "
+                                f"{ratio:.2g} of p0 (>= {DENSE_FLOW_FRACTION:g})"))
+                    break
+        if stage.T_a > 0.0:  # an agitation strong enough for its seismic pressure [gc5]
+            for x0, p0 in starts:
+                ratio = kinetic_pressure_coefficient(x0, params.values)[0] * stage.T_a**2 / p0
+                if ratio >= DENSE_FLOW_FRACTION:
+                    out.append((f"{stage.path}.T_a", f"{stage.path} ({stage.name}) has "
+                                f"T_a = {stage.T_a:.3g}, whose P_T = g_p T_a^2 reaches "
+                                f"{ratio:.2g} of p0 (>= {DENSE_FLOW_FRACTION:g})"))
+                    break
     return out
 
 

@@ -1,0 +1,79 @@
+# Compaction at held pressure under strong agitation T_a, and the memory effect
+#
+# Paper: Jiang & Liu, Sec. "Compaction", subsections "Reversible and
+#   Irreversible Compaction" (Eq. gc5) and "History Dependence versus Hidden
+#   Variables" (label hdvhv).
+# Physics: at held pressure P = (1 - alpha) B(rho) Delta^1.5 + g_p(rho) T_g^2
+#   [gc5, 2b-5]: Delta relaxes (rate lambda1 T_g) and the density rises to keep
+#   P; because g_p grows with rho much faster than B, the seismic pressure P_T
+#   takes over until Delta -> 0 and P = P_T. A change of T_a midway mainly
+#   changes Delta (T_g settles within 1e-10 s, the density barely moves):
+#   rho is the manifest and Delta the hidden variable.
+# Scene: set I at 100 kPa held on all three components. T_a of 5000 to 13000
+#   (units of f0 /s: the T_g of shearing at 5e3 to 1.3e4 /s) gives P_T = 9 to
+#   61 kPa at rho/rho_cp = 0.93 -- with the illustrative b0_rho_cp the seismic
+#   pressure matters only at the agitation of rapid dense flow, and the level
+#   rule picks dense flow (g_p T_a^2 >= 1e-3 p0).
+#   Two samples reach rho/rho_cp = 0.93 by different histories: 'strong'
+#   (from 0.90) under the strong T_a = 13000 all the way; 'soft' (from 0.86)
+#   under T_a = 13000 for 5 % of volumetric strain (the eps_v condition ends
+#   its first stage at 0.904; 'strong' reaches 0.93 first, since
+#   ln(0.93/0.90) < 5 % < ln(0.93/0.86)), then under the soft T_a = 5000 up to
+#   0.93 ('strong' ends that stage at once: it stops at 0.93001 in the first).
+#   Both then get the same T_a = 9000 until Delta has relaxed to 1e-4.
+#   The viscous pressure and shear stress are off (zeta1_over_eta1 = 0,
+#   eta10_over_b0_rho_cp = 0): [gc5] has none, there is no shear here, and
+#   the compaction rate (up to ~1e3 /s) would add at most about 1 % of P_T;
+#   with them the stabilized rate form of the held stresses
+#   (gsh_lab/models/dense_flow.py) cannot follow the T_g step of ~1e-11 s
+#   (the stage stops: stress target lost, or the control stiffness falls).
+# Expected signature: (a) at the common T_a the sample coming from the soft
+#   T_a (T_a raised) dilates slightly and its Delta drops; the one coming from
+#   the strong T_a (T_a lowered) compacts extra and its Delta rises; both
+#   jumps follow from holding P with the density fixed to first order,
+#   (1 - alpha) B Delta^1.5 + g_p T_a^2 = P; then compaction resumes.
+#   (b) memory: at the same density and under the same T_a the two samples
+#   differ in Delta and their densities evolve differently (the one that was
+#   tapped strongly stays ahead); the difference is all Delta's: the 'soft'
+#   sample passes through the state (rho, Delta) the 'strong' one had after
+#   its jump, and from there on follows it, a pure delay. (c) once Delta has
+#   relaxed both end at the same density, g_p(rho) T_a^2 = P: the memory is
+#   gone. Lowering T_a from there compacts the sample to the new g_p T_a^2 = P
+#   (not run here); raising it would need Delta < 0 (the element stops as
+#   Delta -> 0), so the paper's reversible change in both directions is not
+#   shown.
+name: memory_effect
+description: Compaction under strong T_a at held pressure; memory through Delta (dense flow)
+material:
+  parameter_set: I
+  overrides: {zeta1_over_eta1: 0, eta10_over_b0_rho_cp: 0 s}
+solver: {rtol: 1e-6}
+samples:
+  soft:
+    density: {density_ratio: 0.86}
+    stress: {isotropic: 100 kPa}
+    T_g0: 13000
+  strong:
+    density: {density_ratio: 0.90}
+    stress: {isotropic: 100 kPa}
+    T_g0: 13000
+stages:
+  - name: tap_strongly
+    T_a: 13000
+    control: {axial: {stress: hold}, radial: {stress: hold}}
+    until:
+      - {variable: density_ratio, rises_to: 0.93001}
+      - {variable: eps_v, rises_to: 5 %}
+    output: {points: 51}
+  - name: tap_softly
+    T_a: 5000
+    control: {axial: {stress: hold}, radial: {stress: hold}}
+    until:
+      - {variable: density_ratio, rises_to: 0.93}
+    output: {points: 101, log_from: 1e-12 s}
+  - name: same_T_a
+    T_a: 9000
+    control: {axial: {stress: hold}, radial: {stress: hold}}
+    until:
+      - {variable: Delta, falls_to: 1e-4}
+    output: {points: 201, log_from: 1e-12 s}
