@@ -340,7 +340,7 @@ def stability_map(stiffness=None, methods=None, progress=print):
 # -- Jacobian quality ---------------------------------------------------------------
 
 JACOBIAN_MODES = {
-    "exact": None,  # the complex-step Jacobian of the closed right-hand side
+    "exact": None,  # the exact Jacobian (generated partials, implicit function theorem)
     "fd h=1e-8": 1e-8,  # forward differences at the usual step: error ~ sqrt(eps)
     "fd h=1e-3": 1e-3,  # too large a step: truncation error
     "fd h=1e-14": 1e-14,  # too small a step: rounding noise of order eps/h ~ 1 %

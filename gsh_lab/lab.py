@@ -403,7 +403,7 @@ def _integrate(scene: Scene, stage: StageSpec, system, y, t: float, events: list
             method = METHODS[method].fallback
         integ = integrate_stage(system, y, t, t_bound, method, scene.rtol, scene.atol,
                                 events, **kwargs)
-        integ.stats["jacobian"] = "complex-step of the closed right-hand side"
+        integ.stats["jacobian"] = system.jacobian_description(method)
         return integ
 
     def wrap(ev: Event) -> Event:

@@ -131,7 +131,7 @@ def test_whole_stages_agree_with_the_general_path(method):
         assert ta.ok and tb.ok
         assert ta.stats["method_used"] == tb.stats["method_used"] == method  # no fallback
         assert ta.stats["jacobian"].startswith("symbolic")
-        assert tb.stats["jacobian"].startswith("complex-step")
+        assert tb.stats["jacobian"].startswith(("exact", "not used"))
         for key in ("q", "eps_v", "void_ratio", "sigma_r"):
             err = scaled_error(ta.data[key], tb.data[key], a.scene.rtol, a.scene.atol).max()
             assert err < 5.0, (method, key, err)
@@ -167,7 +167,7 @@ stages:
     duration: 10 s
 """
     r = run_scene(build_scene(parse_protocol_text(text)))
-    assert r.samples[0].stages[0].stats["jacobian"].startswith("complex-step")
+    assert r.samples[0].stages[0].stats["jacobian"].startswith("exact")
 
 
 def test_generated_code_is_up_to_date_with_its_generator():

@@ -62,7 +62,7 @@ def test_shipped_protocol_runs_on_the_hypoplastic_level_and_completes():
     assert not np.any(result.samples[0].plan.y0)  # Delta0 = u0 = 0
     for st in result.samples[0].stages:  # fully strain controlled: never the fast path
         assert st.stats["stress_controlled"] == []
-        assert st.stats["jacobian"] == "complex-step of the closed right-hand side"
+        assert st.stats["jacobian"].startswith("exact (implicit function theorem")
 
 
 def test_u_s_and_Delta_follow_3b6_from_Delta0_zero():

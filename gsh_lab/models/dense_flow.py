@@ -109,7 +109,7 @@ from collections.abc import Sequence
 
 from gsh_lab.errors import InputError
 from gsh_lab.models.principal import ALPHA1_OPTION, consolidated_state, deviator
-from gsh_lab.models.relaxational import RelaxationalKernel, RelaxationalLevel
+from gsh_lab.models.relaxational import _T_FLOOR, RelaxationalKernel, RelaxationalLevel
 
 #: parameters only this level reads (the illustrative block of the shipped sets)
 DENSE_FLOW_PARAMETERS = ("b0_rho_cp", "b1_rho_cp", "a_b1", "eta10_over_b0_rho_cp")
@@ -194,6 +194,18 @@ class DenseFlowKernel(RelaxationalKernel):
             for i in range(3)
         ]
         return ydot, sdot, J
+
+    GENERATED = "dense_flow"
+
+    def generated_constants(self, Ta2):
+        return {**super().generated_constants(Ta2), **self._p, "eta10": self.eta10,
+                "k_eta": self.k_eta}
+
+    def in_generated_domain(self, y, Ta2=0.0):
+        """``T_g`` above its floor always: at ``T_g <= 0`` the pull is off
+        (:meth:`constraint_rate`) and a drift correction holds the state stress, which the
+        generated partials do not describe."""
+        return y[6] > _T_FLOOR and super().in_generated_domain(y, Ta2)
 
     def viscous_stress(self, c, v):
         """``sigma_v,i = -zeta1 T_g v_ll - eta1 T_g v*_i`` [2c-2, 2c-2a] and its v-derivative."""

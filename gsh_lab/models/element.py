@@ -12,10 +12,14 @@ by Newton's method on the level's analytic ``d sigma/dt`` and ``d(d sigma/dt)/dv
 iterations). ``kappa`` [1/s] is an optional drift correction, 0 by default:
 with it off the constraint residual measures the integration error alone.
 
-The Jacobian handed to implicit solvers is a complex-step derivative of the
-closed right-hand side, including the solved rates: exact to rounding (no
-finite-difference noise), at the cost of one complex right-hand side per
-state component.
+The Jacobian handed to implicit solvers (:meth:`ElementSystem.jacobian`) is
+exact: the partial derivatives of the level's equations at fixed rates are
+generated with sympy (``tools/generate_element_partials.py``, module
+:mod:`gsh_lab.models._element_generated`) and the solved rates of mixed control
+enter by the implicit function theorem. Where those partials do not describe
+the kernel (a floor active) it falls back to a complex-step derivative of the
+closed right-hand side (:meth:`ElementSystem.jacobian_complex_step`; exact to
+rounding, one complex rate solve per state component).
 
 A *spring* component (a soft spring between a loading device and the sample,
 paper Sec. "Soft Springs versus Step Motors") holds
@@ -137,12 +141,20 @@ class ElementSystem:
             self.drives[i].weights or tuple(1.0 if k == i else 0.0 for k in range(3))
             for i in self.S
         ]
+        self._W = np.array(self.W, dtype=float).reshape(len(self.S), 3)
         # internal (tension-positive) rates of the strain-controlled components
         self._v_known = [(-d.rate if d.kind == STRAIN_RATE else 0.0) for d in self.drives]
         self._v_cache = self._initial_guess()
+        self._v_at = None  # (t, y bytes, converged) of the last rhs: its v is reused
         self.newton_failures = 0
         self.newton_iterations = 0
         self.converged = True  # did the last rate solve converge?
+        # the generated partials are built on the first Jacobian: the module is large (its
+        # import takes ~0.1 s), and a stage on the fast path or an explicit method needs none
+        self._partials_built = False
+        self._partials_fn = None
+        self.jacobian_exact = 0  # Jacobians by the implicit function theorem
+        self.jacobian_fallbacks = 0  # ... by complex step (a floor active, rates not solved)
 
     def _initial_guess(self):
         """Unknown rates: half the mean known rate, opposite in sign (lateral expansion
@@ -277,10 +289,132 @@ class ElementSystem:
             # NaN makes the integrator reject the step and retry smaller
             return np.full(len(y), np.nan)
         self._v_cache = v
+        self._v_at = (t, y.tobytes(), self.converged)  # the state v was solved at
         return np.array(ydot)
 
     def jacobian(self, t, y):
-        """Complex-step Jacobian of :meth:`rhs`, including the solved rates."""
+        """Exact Jacobian of :meth:`rhs` by the implicit function theorem at the solved rates.
+
+        The held rows (one per stress or spring drive, weights ``W``) are
+
+            F(y, v_S) = W sdot(y, v) - goal(y) [- K v_i on spring rows]
+                        [+ (k(y) + kappa) (W sigma(y, v) - target(y)) on dense flow]
+
+        with ``goal = rate [+ kappa (target(y) - W sigma(y))]`` (the drift correction;
+        a spring's target depends on the sample strain) and ``k = held_stress_pull
+        lambda T_g`` the dense-flow pull (:meth:`_pull_to_target`). Then
+
+            dv_S/dy   = -(dF/dv_S)^-1 dF/dy
+            d ydot/dy = d ydot/dy|_v + d ydot/dv_S dv_S/dy
+
+        with every partial at fixed ``v`` from the kernel's generated code
+        (:mod:`gsh_lab.models._element_generated`). Where the kernel has none, the
+        state is outside their domain (a floor of the kernel active:
+        ``r`` or ``x - x_bar`` below ``R_MIN``, ``Delta`` below ``D_MIN``, ``T_g`` at its
+        floor) or the rate solve did not converge, the complex-step Jacobian
+        (:meth:`jacobian_complex_step`) is returned instead; ``jacobian_exact`` and
+        ``jacobian_fallbacks`` count both.
+        """
+        out = None
+        if self._partials is not None:  # (built here, on the first call)
+            y = np.asarray(y, dtype=float)
+            yl = y.tolist()
+            try:
+                if self.kernel.in_generated_domain(yl, self.Ta2):
+                    if self._v_at == (t, y.tobytes(), True):  # the solver's last rhs
+                        v, ok = self._v_cache, True
+                    else:
+                        v = self.solve_rates(t, yl, guess=self._v_cache)[0]
+                        ok = self.converged or not self.S
+                    if ok:
+                        out = self._implicit_jacobian(t, yl, v)
+            except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+                out = None
+        if out is None or not np.all(np.isfinite(out)):
+            self.jacobian_fallbacks += 1
+            return self.jacobian_complex_step(t, y)
+        self.jacobian_exact += 1
+        return out
+
+    @property
+    def _partials(self):
+        """The kernel's generated ``partials(y, v)`` for this stage's ``T_a``, or None."""
+        if not self._partials_built:
+            make = getattr(self.kernel, "partials_function", None)
+            self._partials_fn = make(self.Ta2) if make is not None else None
+            self._partials_built = True
+        return self._partials_fn
+
+    def _implicit_jacobian(self, t, y, v):
+        """The implicit-function-theorem Jacobian (see :meth:`jacobian`) at solved ``v``."""
+        n = len(y)
+        p = np.array(self._partials(y, v))
+        k = 3 + n
+        dyy = p[k:k + n * n].reshape(n, n)
+        k += n * n
+        if not self.S:
+            return dyy
+        dyv = p[k:k + 3 * n].reshape(n, 3)
+        k += 3 * n
+        dsy = p[k:k + 3 * n].reshape(3, n)
+        k += 3 * n
+        dsv = p[k:k + 9].reshape(3, 3)
+        k += 9
+        S = self.S
+        W = self._W
+        dF_dy = W @ dsy
+        dF_dv = W @ dsv[:, S]
+        for row, _i, K in self._springs:
+            dF_dv[row, row] -= K
+        pull = len(p) > k + 12 + 3 * n  # dense flow: lambda T_g and its gradient follow
+        if self.kappa or pull:  # the held stress and the targets enter
+            dsig_y = p[k + 3:k + 3 + 3 * n].reshape(3, n)
+            dtgt = np.zeros((len(S), n))  # a spring's target: K (strain0 + rate tau + y_i)
+            for row, i, K in self._springs:
+                dtgt[row, i] = K
+            lamT = p[k + 12 + 3 * n] if pull else 0.0
+            if lamT > 0.0:  # the pull k = held_stress_pull lambda T_g (the kernel's rule)
+                rate = self.kernel.pull * lamT + self.kappa
+                dsig_v = p[k + 3 + 3 * n:k + 12 + 3 * n].reshape(3, 3)
+                dlamT = p[k + 13 + 3 * n:k + 13 + 4 * n]
+                gap = W @ p[k:k + 3] - np.array(self.target(t, y))
+                dF_dy += np.outer(gap, self.kernel.pull * dlamT) + rate * (W @ dsig_y - dtgt)
+                dF_dv += rate * (W @ dsig_v[:, S])
+            else:
+                dF_dy += self.kappa * (W @ dsig_y - dtgt)
+        return dyy + dyv[:, S] @ -np.linalg.solve(dF_dv, dF_dy)
+
+    def jacobian_description(self, method) -> str:
+        """What the stage's Jacobians were, for the stage statistics (``"jacobian"``).
+
+        Parameters
+        ----------
+        method : str
+            The stage's integration method (a key of
+            :data:`gsh_lab.solver.methods.METHODS`); with no Jacobian evaluated, says
+            whether it takes one at all.
+        """
+        from gsh_lab.solver.methods import METHODS
+
+        n, fb = self.jacobian_exact, self.jacobian_fallbacks
+        why = "(a kernel floor active, or the rates not solved)"
+        text = ("exact (implicit function theorem at the solved rates on sympy-generated "
+                "partials, tools/generate_element_partials.py)")
+        if not n and not fb:
+            m = METHODS.get(method)
+            if m is not None and not m.uses_jacobian:
+                return f"not used ({method} takes no Jacobian)"
+            return f"{text}; none evaluated in this stage"
+        if fb and not n:
+            return f"complex-step of the closed right-hand side; {fb} evaluated {why}"
+        if not fb:
+            return f"{text}; {n} evaluated"
+        return (f"{text} for {n} of {n + fb} evaluations; complex-step of the closed "
+                f"right-hand side for the other {fb} {why}")
+
+    def jacobian_complex_step(self, t, y):
+        """Complex-step Jacobian of :meth:`rhs`, including the solved rates (one complex
+        rate solve per state component; exact to rounding)."""
         n = len(y)
         out = np.empty((n, n))
         yc = [complex(a) for a in y]

@@ -55,6 +55,7 @@ from gsh_lab.models.principal import (
     density_and_stiffness,
     deviator,
     elastic_strain,
+    generated_partials,
     stress_terms,
 )
 
@@ -130,6 +131,21 @@ class HypoplasticKernel(ElementKernel):
             row[i] += diag * oma
             J.append(row)
         return ydot, sdot, J
+
+    def generated_constants(self, Ta2):
+        return {**super().generated_constants(Ta2), "lf0": self.lf0, "k_lf": self.k_lf}
+
+    def partials_function(self, Ta2=0.0):
+        """Generated partials at fixed ``v`` (``T_a`` plays no role on this level); ``|v_s|``
+        enters with the kernel's convention ``d v_s/d v = 0`` at ``v* = 0``."""
+        f = generated_partials(self, 0.0)[f"hypoplastic_a{int(self.alpha1_term)}"]
+
+        def partials(y, v):
+            _vll, w1, w2, w3, vs = deviator(v[0], v[1], v[2])
+            g = (w1 / vs, w2 / vs, w3 / vs) if vs > 0.0 else (0.0, 0.0, 0.0)
+            return f(y[0], y[1], y[2], y[3], y[4], y[5], v[0], v[1], v[2], vs, *g)
+
+        return partials
 
     def observe(self, c, v):
         x, r, _oma, alpha = c[0], c[1], c[2], c[3]

@@ -50,9 +50,38 @@ class ElementKernel(Kernel):
         self.alpha1_term = bool(level.options["alpha1_stress_term"])
         self.convexity = (2.0 * p["B_over_A"]) ** 0.5
 
+    # -- generated partial derivatives (the exact Jacobian of ElementSystem) --------
+    def generated_constants(self, Ta2: float) -> dict:
+        """Constants of :func:`gsh_lab.models._element_generated.build` this kernel sets."""
+        return {k: getattr(self, k) for k in (
+            "x0", "B0", "xb", "nB", "inv_BA", "ab0", "a_alpha", "a10", "a_alpha1", "inv_ratio")}
+
+    def partials_function(self, Ta2: float = 0.0):
+        """``partials(y, v)``: the generated partials at fixed rates (a flat list, layout in
+        :mod:`gsh_lab.models._element_generated`), or None where none are generated."""
+        return None
+
+    def in_generated_domain(self, y, Ta2: float = 0.0) -> bool:
+        """Is ``y`` inside the domain the generated partials describe (no floor of
+        :func:`density_and_stiffness` or :func:`elastic_strain` active)?"""
+        x = self.x0 * math.exp(-(y[0] + y[1] + y[2]))
+        return 1.0 - x >= R_MIN and x - self.xb >= R_MIN and -(y[3] + y[4] + y[5]) >= D_MIN
+
 _E = math.e
 R_MIN = 1e-12  # floor of r and (x - x_bar) when evaluating outside the density window
 D_MIN = 1e-15  # floor of Delta when evaluating outside the elastic domain
+
+
+def generated_partials(kernel, Ta2: float) -> dict:
+    """The generated functions of :mod:`gsh_lab.models._element_generated` built over the
+    constants of ``kernel`` (:meth:`ElementKernel.generated_constants`) and the stage's
+    ``T_a^2``; a dict by variant name."""
+    from gsh_lab.models import _element_generated as gen
+
+    code = gen.build.__code__
+    consts = kernel.generated_constants(Ta2)
+    return gen.build(*(float(consts.get(name, 0.0))
+                       for name in code.co_varnames[:code.co_argcount] if name[0] != "_"))
 
 
 def density_and_stiffness(x0, eps_ll, xb, nB, B0, inv_BA):

@@ -49,6 +49,7 @@ from gsh_lab.models.principal import (
     density_and_stiffness,
     deviator,
     elastic_strain,
+    generated_partials,
     stress_terms,
 )
 
@@ -149,6 +150,36 @@ class RelaxationalKernel(ElementKernel):
             row[i] += diag * oma
             J.append(row)
         return ydot, sdot, J
+
+    #: name stem of this level's functions in :mod:`gsh_lab.models._element_generated`
+    GENERATED = "relaxational"
+
+    def generated_constants(self, Ta2):
+        out = super().generated_constants(Ta2)
+        out.update({k: getattr(self, k) for k in (
+            "L0", "k_l", "F0", "k_f2", "RT0", "k_R", "g01", "Talpha", "z")})
+        out.update(Ta2=Ta2, Treg=_T_REG * Ta2**0.5)
+        return out
+
+    def partials_function(self, Ta2=0.0):
+        """Generated partials at fixed ``v``: the variant of ``alpha1_stress_term``,
+        ``T_alpha = 0`` or not, and of the ambient source (off at ``T_a = 0``; analytic
+        above the regularization ``T_g > 1e-3 T_a``, constant in ``T_g`` below it)."""
+        fns = generated_partials(self, Ta2)
+        stem = f"{self.GENERATED}_a{int(self.alpha1_term)}_t{int(bool(self.Talpha))}_"
+        if not Ta2:
+            f = fns[stem + "none"]
+            return lambda y, v: f(*y[:7], v[0], v[1], v[2])
+        fa, fr, Treg = fns[stem + "analytic"], fns[stem + "regularized"], _T_REG * Ta2**0.5
+        return lambda y, v: (fa if y[6] > Treg else fr)(*y[:7], v[0], v[1], v[2])
+
+    def in_generated_domain(self, y, Ta2=0.0):
+        """As on every level, and ``T_g`` above its floor where the floor enters (``alpha(T_g)``
+        with ``T_alpha > 0``, the ambient source): with ``T_alpha = 0`` and ``T_a = 0`` the
+        equations are polynomial in ``T_g`` and hold for the slightly negative ``T_g`` an
+        integrator may leave behind."""
+        T_ok = y[6] > _T_FLOOR or not (self.Talpha or Ta2)
+        return T_ok and super().in_generated_domain(y, Ta2)
 
     def observe(self, c, v):
         x, alpha, D, us2, T = c[0], c[3], c[7], c[11], c[21]

@@ -99,9 +99,10 @@ class Scene:
             "integrator_atol": METHODS[self.method].safety * self.atol,
             "max_steps": s.max_steps,
             "constraint_stabilization": s.constraint_stabilization,
-            "jacobian": "symbolic (generated) on the axisymmetric fast path, complex-step of "
-            "the closed right-hand side otherwise (both exact to rounding); per stage in its "
-            "'jacobian' attribute" if METHODS[self.method].uses_jacobian else "not used",
+            "jacobian": "symbolic (generated) on the axisymmetric fast path; elsewhere exact "
+            "by the implicit function theorem on generated partials (complex step where a "
+            "kernel floor is active); per stage in its 'jacobian' attribute"
+            if METHODS[self.method].uses_jacobian else "not used",
             "fast_path": s.fast_path,
         }
 
