@@ -385,32 +385,11 @@ class ElementSystem:
         return dyy + dyv[:, S] @ -np.linalg.solve(dF_dv, dF_dy)
 
     def jacobian_description(self, method) -> str:
-        """What the stage's Jacobians were, for the stage statistics (``"jacobian"``).
-
-        Parameters
-        ----------
-        method : str
-            The stage's integration method (a key of
-            :data:`gsh_lab.solver.methods.METHODS`); with no Jacobian evaluated, says
-            whether it takes one at all.
-        """
-        from gsh_lab.solver.methods import METHODS
-
-        n, fb = self.jacobian_exact, self.jacobian_fallbacks
-        why = "(a kernel floor active, or the rates not solved)"
-        text = ("exact (implicit function theorem at the solved rates on sympy-generated "
-                "partials, tools/generate_element_partials.py)")
-        if not n and not fb:
-            m = METHODS.get(method)
-            if m is not None and not m.uses_jacobian:
-                return f"not used ({method} takes no Jacobian)"
-            return f"{text}; none evaluated in this stage"
-        if fb and not n:
-            return f"complex-step of the closed right-hand side; {fb} evaluated {why}"
-        if not fb:
-            return f"{text}; {n} evaluated"
-        return (f"{text} for {n} of {n + fb} evaluations; complex-step of the closed "
-                f"right-hand side for the other {fb} {why}")
+        """What the stage's Jacobians were, for the stage statistics (``"jacobian"``);
+        see :func:`describe_jacobians`."""
+        return describe_jacobians(method, self.jacobian_exact, self.jacobian_fallbacks,
+                                  "tools/generate_element_partials.py",
+                                  "(a kernel floor active, or the rates not solved)")
 
     def jacobian_complex_step(self, t, y):
         """Complex-step Jacobian of :meth:`rhs`, including the solved rates (one complex
@@ -437,3 +416,36 @@ class ElementSystem:
         for n, _i, K in self._springs:
             rows[n][n] -= K
         return _det_small(rows).real
+
+
+def describe_jacobians(method: str, n_exact: int, n_fallback: int, generator: str,
+                       why: str) -> str:
+    """The stage statistics' ``"jacobian"`` text of an element system.
+
+    Parameters
+    ----------
+    method : str
+        The stage's integration method (a key of :data:`gsh_lab.solver.methods.METHODS`);
+        with no Jacobian evaluated, says whether it takes one at all.
+    n_exact, n_fallback : int
+        Jacobians by the implicit function theorem, and by complex step.
+    generator : str
+        The script that generated the partials.
+    why : str
+        When the complex step is used instead.
+    """
+    from gsh_lab.solver.methods import METHODS
+
+    text = ("exact (implicit function theorem at the solved rates on sympy-generated "
+            f"partials, {generator})")
+    if not n_exact and not n_fallback:
+        m = METHODS.get(method)
+        if m is not None and not m.uses_jacobian:
+            return f"not used ({method} takes no Jacobian)"
+        return f"{text}; none evaluated in this stage"
+    if n_fallback and not n_exact:
+        return f"complex-step of the closed right-hand side; {n_fallback} evaluated {why}"
+    if not n_fallback:
+        return f"{text}; {n_exact} evaluated"
+    return (f"{text} for {n_exact} of {n_exact + n_fallback} evaluations; complex-step of "
+            f"the closed right-hand side for the other {n_fallback} {why}")

@@ -68,7 +68,7 @@ import numpy as np
 
 from gsh_lab.errors import InputError
 from gsh_lab.models.base import BreakdownEvent
-from gsh_lab.models.element import STRAIN_RATE, STRESS, Drive, to_user
+from gsh_lab.models.element import STRAIN_RATE, STRESS, Drive, describe_jacobians, to_user
 from gsh_lab.models.principal import D_MIN, R_MIN, density_and_stiffness
 
 #: Voigt order of the six independent components
@@ -492,20 +492,9 @@ class TensorElementSystem:
 
     def jacobian_description(self, method) -> str:
         """What the stage's Jacobians were, for the stage statistics (``"jacobian"``)."""
-        from gsh_lab.solver.methods import METHODS
-
-        if not METHODS[method].uses_jacobian:
-            return f"not used ({method} takes no Jacobian)"
-        n, fb = self.jacobian_exact, self.jacobian_fallbacks
-        why = "(a kernel floor active, v_s = 0, or the rates not solved)"
-        if fb and not n:
-            return f"complex-step of the closed right-hand side; {fb} evaluated {why}"
-        text = ("exact (implicit function theorem at the solved rates on sympy-generated "
-                "partials, tools/generate_tensor_partials.py)")
-        if not fb:
-            return f"{text}; {n} evaluated" if n else f"{text}; none evaluated in this stage"
-        return (f"{text} for {n} of {n + fb} evaluations; complex-step of the closed "
-                f"right-hand side for the other {fb} {why}")
+        return describe_jacobians(method, self.jacobian_exact, self.jacobian_fallbacks,
+                                  "tools/generate_tensor_partials.py",
+                                  "(a kernel floor active, v_s = 0, or the rates not solved)")
 
     def jacobian_complex_step(self, t, y):
         """Complex-step Jacobian of :meth:`rhs`, including the solved rates (one complex
