@@ -392,19 +392,8 @@ class ElementSystem:
                                   "(a kernel floor active, or the rates not solved)")
 
     def jacobian_complex_step(self, t, y):
-        """Complex-step Jacobian of :meth:`rhs`, including the solved rates (one complex
-        rate solve per state component; exact to rounding)."""
-        n = len(y)
-        out = np.empty((n, n))
-        yc = [complex(a) for a in y]
-        guess = [complex(a) for a in self._v_cache]
-        for j in range(n):
-            yj = list(yc)
-            yj[j] += 1j * _COMPLEX_STEP
-            _, ydot, _, _ = self.solve_rates(t, yj, guess=guess)
-            for i in range(n):
-                out[i, j] = ydot[i].imag / _COMPLEX_STEP
-        return out
+        """Complex-step Jacobian of :meth:`rhs` (see :func:`complex_step_jacobian`)."""
+        return complex_step_jacobian(self, t, y)
 
     def control_determinant(self, t, y):
         """Determinant of ``d(d sigma_S/dt)/d v_S``; a sign change means the
@@ -449,3 +438,21 @@ def describe_jacobians(method: str, n_exact: int, n_fallback: int, generator: st
         return f"{text}; {n_exact} evaluated"
     return (f"{text} for {n_exact} of {n_exact + n_fallback} evaluations; complex-step of "
             f"the closed right-hand side for the other {n_fallback} {why}")
+
+
+def complex_step_jacobian(system, t, y) -> np.ndarray:
+    """Complex-step Jacobian of an element system's closed right-hand side, including the
+    solved rates: one complex rate solve (``system.solve_rates``) per state component,
+    exact to rounding (no finite-difference noise). Shared by :class:`ElementSystem` and
+    :class:`gsh_lab.models.tensor.TensorElementSystem` (their fallback and test reference)."""
+    n = len(y)
+    out = np.empty((n, n))
+    yc = [complex(a) for a in y]
+    guess = [complex(a) for a in system._v_cache]
+    for j in range(n):
+        yj = list(yc)
+        yj[j] += 1j * _COMPLEX_STEP
+        _, ydot, _, _ = system.solve_rates(t, yj, guess=guess)
+        for i in range(n):
+            out[i, j] = ydot[i].imag / _COMPLEX_STEP
+    return out

@@ -68,7 +68,14 @@ import numpy as np
 
 from gsh_lab.errors import InputError
 from gsh_lab.models.base import BreakdownEvent
-from gsh_lab.models.element import STRAIN_RATE, STRESS, Drive, describe_jacobians, to_user
+from gsh_lab.models.element import (
+    STRAIN_RATE,
+    STRESS,
+    Drive,
+    complex_step_jacobian,
+    describe_jacobians,
+    to_user,
+)
 from gsh_lab.models.principal import D_MIN, R_MIN, density_and_stiffness
 
 #: Voigt order of the six independent components
@@ -84,7 +91,6 @@ TENSOR_VARIABLES = frozenset(
 )
 
 _NEWTON_MAXITER = 40
-_COMPLEX_STEP = 1e-30
 _T_FLOOR = 1e-300
 _T_REG = 1e-3
 
@@ -497,19 +503,8 @@ class TensorElementSystem:
                                   "(a kernel floor active, v_s = 0, or the rates not solved)")
 
     def jacobian_complex_step(self, t, y):
-        """Complex-step Jacobian of :meth:`rhs`, including the solved rates (one complex
-        Newton solve per state component; exact to rounding)."""
-        n = len(y)
-        out = np.empty((n, n))
-        yc = [complex(a) for a in y]
-        guess = [complex(a) for a in self._v_cache]
-        for j in range(n):
-            yj = list(yc)
-            yj[j] += 1j * _COMPLEX_STEP
-            _, ydot, _, _ = self.solve_rates(t, yj, guess=guess)
-            for i in range(n):
-                out[i, j] = ydot[i].imag / _COMPLEX_STEP
-        return out
+        """Complex-step Jacobian of :meth:`rhs` (see :func:`complex_step_jacobian`)."""
+        return complex_step_jacobian(self, t, y)
 
     def control_determinant(self, t, y):
         """Determinant of ``d(W sigmadot)/d v_S``; a sign change: the targets cannot be held."""
