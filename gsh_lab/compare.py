@@ -2,8 +2,9 @@
 
 :func:`compare_levels` runs a protocol on the level the scene uses and on the
 next richer one, and reports, per sample, stage and output variable, the
-largest difference between the two (the richer one interpolated in time onto
-the leaner one's output), with the cost ratio (wall time and nfev).
+largest difference between the two (the richer one interpolated onto the
+leaner one's output at the same time since the stage start), with the cost
+ratio (wall time and nfev).
 
 Like for like: a consolidated sample on the hypoplastic level starts with
 ``alpha`` saturated and ``T_g = T_c`` of its first stage; on the relaxational
@@ -116,13 +117,17 @@ def compare_levels(scene: Scene, lean_result: RunResult | None = None, rich: str
         for a, b in zip(a_s.stages, b_s.stages):
             if not a.data or not b.data:
                 continue
-            t = a.data["time"]
-            inside = (t >= b.data["time"][0]) & (t <= b.data["time"][-1])
+            # on the time since each stage's start: a stage ending on an `until` condition
+            # may end a little earlier or later on the other level, and absolute times
+            # would then compare the next stage's transients out of step
+            t = a.data["time"] - a.data["time"][0]
+            tb = b.data["time"] - b.data["time"][0]
+            inside = t <= tb[-1]
             for var in COMPARED:
                 if var not in a.data or var not in b.data:
                     continue
                 va = a.data[var][inside]
-                vb = np.interp(t[inside], b.data["time"], b.data[var])
+                vb = np.interp(t[inside], tb, b.data[var])
                 if not len(va):
                     continue
                 absd = float(np.max(np.abs(va - vb)))

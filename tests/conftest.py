@@ -67,3 +67,15 @@ def shipped_triaxial_result():
 
     scene = build_scene(load_protocol("drained_triaxial"), rtol=1e-8)
     return run_scene(scene)
+
+
+def generator_digest(generator: str) -> str:
+    """The hash a generated module records: of ``tools/<generator>`` followed by
+    ``tools/_codegen.py`` (as ``tools/_codegen.generator_digest`` computes it)."""
+    import hashlib
+    from pathlib import Path
+
+    tools = Path(__file__).resolve().parents[1] / "tools"
+    h = hashlib.sha256((tools / generator).read_bytes())
+    h.update((tools / "_codegen.py").read_bytes())
+    return h.hexdigest()

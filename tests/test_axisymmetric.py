@@ -7,13 +7,12 @@ determinant, and whole stages must agree within tolerance units.
 """
 
 import dataclasses
-import hashlib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import scaled_error
+from conftest import generator_digest, scaled_error
 from gsh_lab.lab import _drives, run_scene
 from gsh_lab.models.axisymmetric import AxisymmetricSystem, reduce_system
 from gsh_lab.models.element import ElementSystem
@@ -172,9 +171,8 @@ stages:
 
 def test_generated_code_is_up_to_date_with_its_generator():
     """The generated module records the hash of the generator that wrote it."""
-    gen = (ROOT / "tools" / "generate_axisymmetric.py").read_bytes()
     module = (ROOT / "gsh_lab" / "models" / "_axisymmetric_generated.py").read_text()
-    assert f"generator sha256: {hashlib.sha256(gen).hexdigest()}" in module
+    assert f"generator sha256: {generator_digest('generate_axisymmetric.py')}" in module
 
 
 def test_vectorised_outputs_equal_the_general_ones():

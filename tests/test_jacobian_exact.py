@@ -3,13 +3,12 @@ plus the implicit function theorem for the solved rates of mixed control) agains
 complex-step Jacobian of the closed right-hand side and against central differences,
 for every model level, option variant and control mode, at random valid states."""
 
-import hashlib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import scaled_error
+from conftest import generator_digest, scaled_error
 from gsh_lab.material.parameters import load_parameter_set
 from gsh_lab.models.dense_flow import DenseFlowLevel
 from gsh_lab.models.element import SPRING, STRAIN_RATE, STRESS, Drive, ElementSystem
@@ -242,6 +241,5 @@ def test_fallbacks_to_complex_step_are_counted():
 
 
 def test_generator_hash_recorded():
-    gen = (ROOT / "tools" / "generate_element_partials.py").read_bytes()
     module = (ROOT / "gsh_lab" / "models" / "_element_generated.py").read_text()
-    assert f"generator sha256: {hashlib.sha256(gen).hexdigest()}" in module
+    assert f"generator sha256: {generator_digest('generate_element_partials.py')}" in module

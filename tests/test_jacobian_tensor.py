@@ -11,14 +11,13 @@
 * the generated module carries the hash of its generator.
 """
 
-import hashlib
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import protocol_text, run_text, scaled_error
+from conftest import generator_digest, protocol_text, run_text, scaled_error
 from gsh_lab.models.element import STRAIN_RATE, STRESS, Drive
 from gsh_lab.models.tensor import TensorElementSystem, TensorKernel, breakdown_events
 from test_tensor_element import level, random_tensor_state
@@ -188,6 +187,5 @@ s:
 
 def test_generated_code_is_up_to_date_with_its_generator():
     """The generated module records the hash of the generator that wrote it."""
-    gen = (ROOT / "tools" / "generate_tensor_partials.py").read_bytes()
     module = (ROOT / "gsh_lab" / "models" / "_tensor_generated.py").read_text()
-    assert f"generator sha256: {hashlib.sha256(gen).hexdigest()}" in module
+    assert f"generator sha256: {generator_digest('generate_tensor_partials.py')}" in module

@@ -43,11 +43,11 @@ recorded in the generated one.
 
 from __future__ import annotations
 
-import hashlib
 import time
 from pathlib import Path
 
 import sympy as sp
+from _codegen import generator_digest, python_printer
 
 OUT = Path(__file__).resolve().parents[1] / "gsh_lab" / "models" / "_element_generated.py"
 
@@ -160,22 +160,7 @@ def partials(name, alpha1_term, talpha=True, ambient="none"):
 
 
 def _printer():
-    from sympy.printing.pycode import PythonCodePrinter
-
-    class Printer(PythonCodePrinter):
-        def _print_Pow(self, expr, rational=False):
-            if expr.exp == sp.Rational(1, 2):
-                return f"_sqrt({self._print(expr.base)})"
-            if expr.exp == -1:
-                return f"(1.0/{self.parenthesize(expr.base, 100)})"
-            if expr.exp == 2 and expr.base.is_Symbol:
-                return f"({expr.base}*{expr.base})"
-            return super()._print_Pow(expr, rational)
-
-        def _print_exp(self, expr):
-            return f"_exp({self._print(expr.args[0])})"
-
-    return Printer({"fully_qualified_modules": False, "standard": "python3"})
+    return python_printer(square_symbols=True)
 
 
 def variants():
@@ -210,7 +195,7 @@ def main():
         "row-major, sigma the total (compression-positive) stress. See",
         "gsh_lab/models/element.py (ElementSystem.jacobian) for their use.",
         "",
-        f"generator sha256: {hashlib.sha256(Path(__file__).read_bytes()).hexdigest()}",
+        f"generator sha256: {generator_digest(__file__)}",
         '"""',
         "",
         "# ruff: noqa",

@@ -55,11 +55,11 @@ carries this generator's sha256.
 
 from __future__ import annotations
 
-import hashlib
 import time
 from pathlib import Path
 
 import sympy as sp
+from _codegen import generator_digest, python_printer
 
 OUT = Path(__file__).resolve().parents[1] / "gsh_lab" / "models" / "_tensor_generated.py"
 
@@ -146,27 +146,13 @@ def model(relaxational):
     return state, udot, sigma, dsig, sdot
 
 
+def _print_sat(printer, expr):
+    T = printer._print(expr.args[0])
+    return f"({T}/({printer._print(RELAX[7])} + {T}))"
+
+
 def _printer():
-    from sympy.printing.pycode import PythonCodePrinter
-
-    class Printer(PythonCodePrinter):
-        def _print_Pow(self, expr, rational=False):
-            if expr.exp == sp.Rational(1, 2):
-                return f"_sqrt({self._print(expr.base)})"
-            if expr.exp == -sp.Rational(1, 2):
-                return f"(1.0/_sqrt({self._print(expr.base)}))"
-            if expr.exp == -1:
-                return f"(1.0/{self.parenthesize(expr.base, 100)})"
-            return super()._print_Pow(expr, rational)
-
-        def _print_Sat(self, expr):
-            T = self._print(expr.args[0])
-            return f"({T}/({self._print(RELAX[7])} + {T}))"
-
-        def _print_exp(self, expr):
-            return f"_exp({self._print(expr.args[0])})"
-
-    return Printer({"fully_qualified_modules": False, "standard": "python3"})
+    return python_printer(inverse_sqrt=True, extra={"_print_Sat": _print_sat})
 
 
 def _lines(exprs, names, printer, indent="        "):
@@ -264,7 +250,7 @@ def main():
         "State y: eps_ij (6), u_ij (6) [, T_g], Voigt order xx, yy, zz, yz, xz, xy;",
         "tension-positive y and v, compression-positive sigma.",
         "",
-        f"generator sha256: {hashlib.sha256(Path(__file__).read_bytes()).hexdigest()}",
+        f"generator sha256: {generator_digest(__file__)}",
         '"""',
         "",
         "# ruff: noqa",

@@ -4,7 +4,7 @@ Right-hand side, Jacobian and control determinant of the axisymmetric
 hypoplastic element (reduced state eps_a, eps_r, u_a, u_r; tension-positive),
 one function per branch s = sign(v_a - v_r). See gsh_lab/models/axisymmetric.py.
 
-generator sha256: 68d5605837a593505754e7d2d34cfd75662158a16e35951c5596d22f0310cb6a
+generator sha256: 4fac16b874c0c9c3da07cb3c671c45b7c45b6c82bf45d924e35c966a476429c6
 """
 
 # ruff: noqa

@@ -14,7 +14,7 @@ gradient g_1..3) and returns one flat list, n the number of states:
 row-major, sigma the total (compression-positive) stress. See
 gsh_lab/models/element.py (ElementSystem.jacobian) for their use.
 
-generator sha256: 1d5cfc72769edff6e38da2eb852bd06c56674e039c2bdfb3065ce545dae9df37
+generator sha256: f562c1fcfae310bc1f99e341992e1a554539beecbd065973b06be92346f37422
 """
 
 # ruff: noqa

@@ -6,7 +6,7 @@ for the hypoplastic and the relaxational level, in the physical domain (no floor
 State y: eps_ij (6), u_ij (6) [, T_g], Voigt order xx, yy, zz, yz, xz, xy;
 tension-positive y and v, compression-positive sigma.
 
-generator sha256: 57a2d3a871579130c067c394e7466d809bc72ec4ef79c43aa39b28e4c225705b
+generator sha256: ff490fdb8c404d2c24e860fd6940c23b8c1eb393fb0b7079d8137a60cf8fb92b
 """
 
 # ruff: noqa
