@@ -64,3 +64,15 @@ def test_a_richer_level_that_cannot_describe_the_scene_is_reported_not_fatal(tmp
     assert "the relaxational level cannot describe this scene" in res.output
     with h5py.File(out) as f:
         assert "cannot describe" in f["comparison"].attrs["note"]
+
+
+def test_stages_are_compared_from_their_own_start():
+    """Vibration: stages end on stationarity, a little earlier or later on each level. The
+    kinetic pressure is negligible there (T_a ~ 1e-4: P_T ~ 1e-17 p0), so q must agree
+    closely stage by stage; on absolute times the 'quiet' stage's transient would be
+    compared out of step (a spurious difference of ~16 % was seen that way)."""
+    cmp = compare_levels(build_scene(load_protocol("vibration_critical_state")))
+    assert (cmp.lean, cmp.rich) == ("relaxational", "dense_flow")
+    q = {stage: rel for (_s, stage, var), (_a, rel) in cmp.differences.items() if var == "q"}
+    assert set(q) >= {"vibrate", "faster", "quiet"}
+    assert max(q.values()) < 1e-2, q
