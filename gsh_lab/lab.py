@@ -208,53 +208,135 @@ def _drives_one(ctl, stress_now_comp, strain_now_comp=0.0) -> Drive:
 
 
 def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
-    from gsh_lab.models.tensor import run_sample_tensor, uses_tensor_element
+    """Run one sample through every stage of the scene.
 
-    if uses_tensor_element(scene.stages):  # simple shear: the principal axes rotate
-        return run_sample_tensor(scene, plan)
-    level, params = scene.level, scene.params
-    kernel = level.kernel(plan.x0)
-    breakdown = level.breakdown_events(kernel)
-    y = np.array(plan.y0, dtype=float)
-    t = 0.0
+    The stage loop (:func:`run_stages`) is shared by both elements: fixed principal axes
+    (:class:`PrincipalElement`, this module) and the full tensor
+    (:class:`gsh_lab.models.tensor.TensorElement`, simple shear: the principal axes
+    rotate), each supplying its systems, events, integration and outputs.
+    """
+    from gsh_lab.models.tensor import TensorElement, uses_tensor_element
+
+    if uses_tensor_element(scene.stages):
+        return run_stages(scene, plan, TensorElement(scene, plan))
+    return run_stages(scene, plan, PrincipalElement(scene, plan))
+
+
+class PrincipalElement:
+    """The element in fixed principal axes for :func:`run_stages`: mixed control by
+    :class:`~gsh_lab.models.element.ElementSystem`, the axisymmetric fast path where it
+    applies (:func:`_integrate`), and the jamming of an ``unjammed`` sample.
+
+    The contract :func:`run_stages` relies on (the tensor element fulfils it too):
+    ``y0``, ``breakdown`` (the level's breakdown events), ``components`` (names of the
+    stress-controlled components), ``stress(y)``, ``system(stage, y, t, stress_now)``,
+    ``refuse(system)`` (a reason the stage cannot run, or None), ``mismatch_note``,
+    ``shear_rate(v)``, ``events(y, rate_scale, stage)``,
+    ``integrate(stage, system, y, t, events)``, ``collect(system, integ, t_out, y_out)``,
+    ``hint(stage, integ, y, t)`` (a remark added to a stopped stage's message) and
+    ``after(system, integ, t_out)`` (statistics added to the stage's).
+    """
+
+    components = ("xx", "yy", "zz")
+    mismatch_note = ""
+
+    def __init__(self, scene: Scene, plan: SamplePlan):
+        self.scene, self.level = scene, scene.level
+        self.kernel = self.level.kernel(plan.x0)
+        self.breakdown = self.level.breakdown_events(self.kernel)
+        self.y0 = np.array(plan.y0, dtype=float)
+        # an unjammed sample suspends the stability events until it jams
+        self.jammed, self.eps_s = plan.spec.preparation != "unjammed", 0.0
+
+    def stress(self, y):
+        return [float(s) for s in self.kernel.stress(self.kernel.prepare(y))]
+
+    def system(self, stage, y, t, stress_now):
+        drives = _drives(stage, stress_now, [-float(a) for a in y[:3]])
+        return ElementSystem(self.kernel, drives, t,
+                             self.scene.protocol.solver.constraint_stabilization, stage.T_a)
+
+    def refuse(self, system):
+        if not self.jammed and system.S:
+            return UNJAMMED_STRESS_CONTROL, "unjammed_stress_control"
+        return None
+
+    @staticmethod
+    def shear_rate(v):
+        return max(abs(a - sum(v) / 3.0) for a in v)
+
+    def events(self, y, rate_scale, stage):
+        every = self.breakdown + self.level.stage_events(self.kernel, y, rate_scale, stage.T_a)
+        return [b for b in every if self.jammed or b.name not in UNJAMMED_SUSPENDED]
+
+    def integrate(self, stage, system, y, t, events):
+        return _integrate(self.scene, stage, system, y, t, events)
+
+    def collect(self, system, integ, t_out, y_out):
+        return _collect(system, self.scene.params, t_out, y_out,
+                        getattr(integ, "fast_system", None))
+
+    def hint(self, stage, integ, y, t):
+        level = self.level
+        if (integ.event in ("stress_target_unsolvable", "stress_target_singular")
+                and "T_g" in level.state_names and y[6] < 1e-3 * level.params["T_alpha"]
+                and integ.t_end - t < 1e-3 * max(stage.duration or 1.0, 1.0)):
+            return (
+                " -- the sample started from rest (T_g ~ 0): alpha(T_g) rises from 0 faster "
+                "than any strain rate can compensate under held stresses; start from a T_g0 "
+                "near f0 times the loading rate, or use the hypoplastic level"
+            )
+        return ""
+
+    def after(self, system, integ, t_out):
+        if self.jammed:
+            return {}
+        self.jammed, self.eps_s, stats = _jamming(self.breakdown, system, integ, t_out,
+                                                  self.eps_s)
+        return stats
+
+
+def run_stages(scene: Scene, plan: SamplePlan, element) -> SampleResult:
+    """Every stage of ``scene`` for one sample on ``element`` (see :class:`PrincipalElement`
+    for the contract): stress targets checked at the stage start, breakdown, stability and
+    ``until`` events, integration, outputs and statistics. A stage that does not complete
+    keeps its output up to there, and the sample's later stages are skipped."""
+    params = scene.params
+    y, t = element.y0, 0.0
     results: list[StageResult] = []
     failed = False
-    settings = scene.protocol.solver
-    jammed, eps_s = plan.spec.preparation != "unjammed", 0.0  # eps_s: shear strain so far
     for index, stage in enumerate(scene.stages):
         if failed:
             results.append(StageResult(stage, index, SKIPPED,
                                        "skipped: an earlier stage of this sample did not complete",
                                        None))
             continue
-        stress_now = [float(s) for s in kernel.stress(kernel.prepare(y))]
-        drives = _drives(stage, stress_now, [-float(a) for a in y[:3]])
-        system = ElementSystem(kernel, drives, t, settings.constraint_stabilization, stage.T_a)
-        if not jammed and system.S:
-            results.append(StageResult(stage, index, STOPPED, UNJAMMED_STRESS_CONTROL,
-                                       "unjammed_stress_control"))
+        stress_now = element.stress(list(y))
+        system = element.system(stage, y, t, stress_now)
+        refused = element.refuse(system)
+        if refused:
+            results.append(StageResult(stage, index, STOPPED, refused[0], refused[1]))
             failed = True
             continue
-        if system.residual(t, y) > max(1e-6, 10.0 * scene.rtol):
+        if system.residual(t, list(y)) > max(1e-6, 10.0 * scene.rtol):
             results.append(StageResult(
                 stage, index, STOPPED,
                 "a held stress target differs from the sample's stress at the stage start "
-                f"(sigma = {', '.join(f'{s / 1e3:.6g}' for s in stress_now)} kPa); use "
-                "'stress: hold' or a stress_rate stage to get there",
+                f"(sigma = {', '.join(f'{s / 1e3:.6g}' for s in stress_now)} kPa"
+                f"{element.mismatch_note}); use 'stress: hold' or a stress_rate stage to get "
+                "there",
                 "stress_target_mismatch"))
             failed = True
             continue
-        rates = [abs(c.value) for c in stage.controls if c.kind == "strain_rate" and c.value]
+        rates = [abs(d.rate) for d in system.drives if d.kind == STRAIN_RATE and d.rate]
         try:  # the shear rate at the stage start, the solved ones included
-            v0 = system.solve_rates(t, list(map(float, y)))[0]
-            rates.append(max(abs(a - sum(v0) / 3.0) for a in v0))
+            rates.append(element.shear_rate(system.solve_rates(t, list(map(float, y)))[0]))
         except (ArithmeticError, ValueError):
             pass
-        stage_breakdown = level.stage_events(kernel, y, max(rates, default=0.0), stage.T_a)
         events = [
             Event(b.name, (lambda t_, y_, f=b.function: f(list(map(float, y_)))), -1,
                   "breakdown", b.reason)
-            for b in breakdown + stage_breakdown if jammed or b.name not in UNJAMMED_SUSPENDED
+            for b in element.events(y, max(rates, default=0.0), stage)
         ]
         if system.S:
             d0 = system.control_determinant(t, y)
@@ -271,37 +353,27 @@ def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:
                 ))
         events.extend(_condition_event(c, system, params) for c in stage.until)
         try:
-            integ = _integrate(scene, stage, system, y, t, events)
+            integ = element.integrate(stage, system, y, t, events)
         except (ArithmeticError, ValueError) as exc:  # a safety net: report, never crash
             results.append(StageResult(
                 stage, index, FAILED, f"numerical error at the stage start: {exc}", None))
             failed = True
             continue
-        status, message = integ.status, integ.message
-        if (integ.event in ("stress_target_unsolvable", "stress_target_singular")
-                and "T_g" in level.state_names and y[6] < 1e-3 * level.params["T_alpha"]
-                and integ.t_end - t < 1e-3 * max(stage.duration or 1.0, 1.0)):
-            message += (
-                " -- the sample started from rest (T_g ~ 0): alpha(T_g) rises from 0 faster "
-                "than any strain rate can compensate under held stresses; start from a T_g0 "
-                "near f0 times the loading rate, or use the hypoplastic level"
-            )
+        status, message = integ.status, integ.message + element.hint(stage, integ, y, t)
         if status == COMPLETED and integ.event is None and stage.duration is None:
             status = INCOMPLETE
             message = (f"until condition not met within {MAX_STAGE_DURATION:g} s "
                        f"(the stage's time bound)")
         t_out, y_out = integ.sample(stage.output.points, stage.output.every, stage.output.log_from)
-        data = _collect(system, params, t_out, y_out, getattr(integ, "fast_system", None))
+        data = element.collect(system, integ, t_out, y_out)
         stats = {
             "nfev": integ.nfev, "njev": integ.njev, "nlu": integ.nlu, "n_steps": integ.n_steps,
             "wall_time": integ.wall_time, "constraint_residual": integ.max_residual,
             "t_start": integ.t_start, "t_end": integ.t_end,
-            "stress_controlled": [("xx", "yy", "zz")[i] for i in system.S],
+            "stress_controlled": [element.components[i] for i in system.S],
             **integ.stats,
         }
-        if not jammed:
-            jammed, eps_s, jam_stats = _jamming(breakdown, system, integ, t_out, eps_s)
-            stats.update(jam_stats)
+        stats.update(element.after(system, integ, t_out))
         results.append(StageResult(stage, index, status, message, integ.event, data, stats))
         y, t = integ.y_end, integ.t_end
         if status != COMPLETED:
@@ -404,6 +476,8 @@ def _integrate(scene: Scene, stage: StageSpec, system, y, t: float, events: list
         integ = integrate_stage(system, y, t, t_bound, method, scene.rtol, scene.atol,
                                 events, **kwargs)
         integ.stats["jacobian"] = system.jacobian_description(method)
+        integ.stats["jacobian_exact"] = system.jacobian_exact
+        integ.stats["jacobian_fallbacks"] = system.jacobian_fallbacks
         return integ
 
     def wrap(ev: Event) -> Event:

@@ -56,8 +56,9 @@ closed by the implicit function theorem at the solved rates. Where a floor of
 complex-step Jacobian through the rate solve is used instead, and counted; the stage
 statistics (``jacobian``) say which.
 
-:func:`run_sample_tensor` runs a sample through all its stages on this element;
-:func:`gsh_lab.lab.run_sample` dispatches to it when :func:`uses_tensor_element`.
+:class:`TensorElement` runs a sample's stages on this element through the stage loop
+shared with the principal-axes element (:func:`gsh_lab.lab.run_stages`);
+:func:`gsh_lab.lab.run_sample` picks it when :func:`uses_tensor_element`.
 """
 
 from __future__ import annotations
@@ -671,116 +672,87 @@ def tensor_drives(stage, stress_now) -> list[Drive]:
     return out + [Drive(STRAIN_RATE, rate=0.0)] * 3
 
 
-def run_sample_tensor(scene, plan):
-    """Run one sample through every stage on the tensor element (the counterpart of
-    :func:`gsh_lab.lab.run_sample`, with the same statuses, events and messages)."""
-    from gsh_lab import lab
-    from gsh_lab.solver.methods import METHODS
-    from gsh_lab.solver.stage import COMPLETED, FAILED, SKIPPED, STOPPED, Event, integrate_stage
+class TensorElement:
+    """The full-tensor element for :func:`gsh_lab.lab.run_stages` (the contract is written
+    at :class:`gsh_lab.lab.PrincipalElement`): :class:`TensorElementSystem` per stage, its
+    breakdown and stability events, a stepping method (a grid method runs its fallback:
+    this element has no grid path), outputs by :func:`collect`.
 
-    level, params = scene.level, scene.params
-    if plan.spec.preparation == "unjammed":  # refused: jamming is tracked on the principal path
-        raise InputError("an unjammed sample cannot be run on the tensor element (simple "
-                         "shear); shear it in principal axes (e.g. isochoric triaxial) until it "
-                         "jams", scene.protocol.source, f"samples.{plan.spec.name}.preparation")
-    try:
-        kernel = TensorKernel(level.kernel(plan.x0))
-    except InputError as exc:
-        raise InputError(exc.message, scene.protocol.source, exc.path) from None
-    breakdown = breakdown_events(level, kernel)
-    y = embed_principal_state(plan.y0)
-    t = 0.0
-    results = []
-    failed = False
-    settings = scene.protocol.solver
-    for index, stage in enumerate(scene.stages):
-        if failed:
-            results.append(lab.StageResult(
-                stage, index, SKIPPED, "skipped: an earlier stage of this sample did not complete",
-                None))
-            continue
-        stress_now = [float(s.real) for s in kernel.stress(kernel.prepare(list(y)))]
-        system = TensorElementSystem(kernel, tensor_drives(stage, stress_now), t,
-                                     settings.constraint_stabilization, stage.T_a)
-        if system.residual(t, list(y)) > max(1e-6, 10.0 * scene.rtol):
-            results.append(lab.StageResult(
-                stage, index, STOPPED,
-                "a held stress target differs from the sample's stress at the stage start "
-                f"(sigma = {', '.join(f'{s / 1e3:.6g}' for s in stress_now)} kPa, Voigt order "
-                "xx, yy, zz, yz, xz, xy); use 'hold' or a stress_rate stage to get there",
-                "stress_target_mismatch"))
-            failed = True
-            continue
-        rates = [abs(dr.rate) for dr in system.drives if dr.kind == STRAIN_RATE and dr.rate]
+    Raises :class:`~gsh_lab.errors.InputError` for an ``unjammed`` sample (jamming is
+    tracked in principal axes only) and for a level this element does not cover.
+    """
+
+    components = COMPONENTS
+    mismatch_note = ", Voigt order xx, yy, zz, yz, xz, xy"
+
+    def __init__(self, scene, plan):
+        if plan.spec.preparation == "unjammed":
+            raise InputError("an unjammed sample cannot be run on the tensor element (simple "
+                             "shear); shear it in principal axes (e.g. isochoric triaxial) until "
+                             "it jams", scene.protocol.source,
+                             f"samples.{plan.spec.name}.preparation")
+        self.scene, self.level = scene, scene.level
         try:
-            v0 = system.solve_rates(t, list(map(float, y)))[0]
-            t3 = sum(v0[:3]) / 3.0
-            rates.append(math.sqrt(sum(MULT[a] * (v0[a] - t3 * _DIAG[a]) ** 2 for a in range(6))))
-        except (ArithmeticError, ValueError):
-            pass
-        events = [
-            Event(b.name, (lambda t_, y_, f=b.function: f(list(map(float, y_)))), -1,
-                  "breakdown", b.reason)
-            for b in breakdown + stage_events(level, kernel, y, max(rates, default=0.0),
-                                              stage.T_a)
-        ]
-        if system.S:
-            d0 = system.control_determinant(t, y)
-            if d0 != 0.0 and math.isfinite(d0):
-                events.append(Event(
-                    "stress_target_singular",
-                    lambda t_, y_, d0=d0, s=system: s.control_determinant(t_, y_) / d0
-                    - lab.SINGULAR_STIFFNESS_RATIO,
-                    -1, "breakdown",
-                    "the stress target cannot be held: the tangent stiffness of the "
-                    f"stress-controlled components fell to {lab.SINGULAR_STIFFNESS_RATIO:g} of "
-                    "its value at the stage start",
-                ))
-        events.extend(lab._condition_event(c, system, params) for c in stage.until)
+            self.kernel = TensorKernel(self.level.kernel(plan.x0))
+        except InputError as exc:
+            raise InputError(exc.message, scene.protocol.source, exc.path) from None
+        self.breakdown = breakdown_events(self.level, self.kernel)
+        self.y0 = embed_principal_state(plan.y0)
+
+    def stress(self, y):
+        return [float(s.real) for s in self.kernel.stress(self.kernel.prepare(list(y)))]
+
+    def system(self, stage, y, t, stress_now):
+        return TensorElementSystem(self.kernel, tensor_drives(stage, stress_now), t,
+                                   self.scene.protocol.solver.constraint_stabilization,
+                                   stage.T_a)
+
+    def refuse(self, system):
+        return None
+
+    @staticmethod
+    def shear_rate(v):
+        t3 = sum(v[:3]) / 3.0
+        return math.sqrt(sum(MULT[a] * (v[a] - t3 * _DIAG[a]) ** 2 for a in range(6)))
+
+    def events(self, y, rate_scale, stage):
+        return self.breakdown + stage_events(self.level, self.kernel, y, rate_scale, stage.T_a)
+
+    def integrate(self, stage, system, y, t, events):
+        from gsh_lab.lab import MAX_STAGE_DURATION
+        from gsh_lab.solver.methods import METHODS
+        from gsh_lab.solver.stage import integrate_stage
+
+        scene = self.scene
         if stage.duration is not None:
             t_bound, end_msg = t + stage.duration, "reached the stage duration"
         else:
-            t_bound, end_msg = t + lab.MAX_STAGE_DURATION, "reached the time bound"
+            t_bound, end_msg = t + MAX_STAGE_DURATION, "reached the time bound"
         method, why = scene.method, None
         if METHODS[method].grid:  # no grid path (planned end, vectorised events) here yet
             method, why = METHODS[method].fallback, (
                 f"{METHODS[scene.method].fallback} (the tensor element runs {scene.method}'s "
                 "fallback: it has no grid path)")
-        try:
-            integ = integrate_stage(
-                system, y, t, t_bound, method, scene.rtol, scene.atol, events,
-                max_steps=settings.max_steps, stop_message=end_msg,
-                residual_limit=max(1e-3, 10.0 * scene.rtol),
-            )
-            if why:
-                integ.stats["method_used"] = why
-            integ.stats["jacobian"] = system.jacobian_description(method)
-            integ.stats["jacobian_exact"] = system.jacobian_exact
-            integ.stats["jacobian_fallbacks"] = system.jacobian_fallbacks
-        except (ArithmeticError, ValueError) as exc:
-            results.append(lab.StageResult(
-                stage, index, FAILED, f"numerical error at the stage start: {exc}", None))
-            failed = True
-            continue
-        status, message = integ.status, integ.message
-        if status == COMPLETED and integ.event is None and stage.duration is None:
-            status = lab.INCOMPLETE
-            message = (f"until condition not met within {lab.MAX_STAGE_DURATION:g} s "
-                       "(the stage's time bound)")
-        t_out, y_out = integ.sample(stage.output.points, stage.output.every, stage.output.log_from)
-        data = collect(system, params, t_out, y_out)
-        stats = {
-            "nfev": integ.nfev, "njev": integ.njev, "nlu": integ.nlu, "n_steps": integ.n_steps,
-            "wall_time": integ.wall_time, "constraint_residual": integ.max_residual,
-            "t_start": integ.t_start, "t_end": integ.t_end,
-            "stress_controlled": [COMPONENTS[i] for i in system.S],
-            **integ.stats,
-        }
-        results.append(lab.StageResult(stage, index, status, message, integ.event, data, stats))
-        y, t = integ.y_end, integ.t_end
-        if status != COMPLETED:
-            failed = True
-    return lab.SampleResult(plan, results)
+        integ = integrate_stage(
+            system, y, t, t_bound, method, scene.rtol, scene.atol, events,
+            max_steps=scene.protocol.solver.max_steps, stop_message=end_msg,
+            residual_limit=max(1e-3, 10.0 * scene.rtol),
+        )
+        if why:
+            integ.stats["method_used"] = why
+        integ.stats["jacobian"] = system.jacobian_description(method)
+        integ.stats["jacobian_exact"] = system.jacobian_exact
+        integ.stats["jacobian_fallbacks"] = system.jacobian_fallbacks
+        return integ
+
+    def collect(self, system, integ, t_out, y_out):
+        return collect(system, self.scene.params, t_out, y_out)
+
+    def hint(self, stage, integ, y, t):
+        return ""
+
+    def after(self, system, integ, t_out):
+        return {}
 
 
 # -- closed forms used as oracles ---------------------------------------------------------
