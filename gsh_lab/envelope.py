@@ -241,11 +241,17 @@ def response_envelope(scene, sample: str | None = None, after: str | None = None
     1 percent of the mean stress). ``after``: the stage whose end state is probed.
     """
     if scene.level.name == "dense_flow":  # refused before anything runs
-        raise InputError(
-            "response envelopes are not available on the dense-flow level: a probe's response "
-            "is read from the state stress, without the viscous stress (-zeta1 T_g v_ll, "
-            "-eta1 T_g v*_ij) its rate adds; probe on the relaxational level (--level "
-            "relaxational)", path="--level")
+        why = ("response envelopes are not available on the dense-flow level: a probe's "
+               "response is read from the state stress, without the viscous stress (-zeta1 T_g "
+               "v_ll, -eta1 T_g v*_ij) its rate adds; probe on the relaxational level (--level "
+               "relaxational)")
+        if scene.level_reason.startswith("requested explicitly"):  # forced: name where
+            on_cli = "command line" in scene.level_reason
+            raise InputError(why, None if on_cli else scene.protocol.source,
+                             "--level" if on_cli else "model.level")
+        # chosen by the level rule: name the protocol and the reason
+        raise InputError(f"{why}; the level rule chose dense flow ({scene.level_reason})",
+                         scene.protocol.source, "model.level")
     if space not in SPACES:
         raise InputError(f"unknown probe space {space!r}; expected one of: {', '.join(SPACES)}",
                          path="--space")

@@ -103,7 +103,10 @@ def test_dense_flow_level_is_refused_with_one_line(tmp_path, protocol, which, ex
     out = tmp_path / "e.h5"
     res = _run(protocol if which == "file" else which, *extra, "-o", out)
     assert res.exit_code == 2, res.output
-    assert res.output.startswith("error: command line: --level: response envelopes are not "
-                                 "available on the dense-flow level")
+    where = "command line: --level" if which == "file" else "dense_flow_rheology.yaml: model.level"
+    assert res.output.startswith(f"error: {where}: response envelopes are not available on the "
+                                 "dense-flow level"), res.output
+    if which != "file":  # the user did not pass --level: say that the level rule chose it
+        assert "the level rule chose dense flow (the kinetic pressure" in res.output
     assert len(res.output.strip().splitlines()) == 1
     assert not out.exists() and not list(tmp_path.glob(".e.h5*"))

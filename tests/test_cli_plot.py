@@ -79,9 +79,10 @@ def test_x_y_any_dataset_and_derived(result_file, tmp_path):
     (["--x", "eps_aa", "--y", "q"], "command line: --x: unknown variable 'eps_aa'"),
     (["--x", "eps_a"], "--x needs --y"),
     (["-o", "out.txt"], "needs a .png, .pdf or .svg file name"),
+    (["--kind", "shear", "-o", "out.png"], "--kind: --kind shear needs a simple-shear result"),
 ])
 def test_bad_options_one_line_exit_2_nothing_written(result_file, tmp_path, args, expected):
-    args = [str(tmp_path / a) if a == "out.txt" else a for a in args]
+    args = [str(tmp_path / a) if a in ("out.txt", "out.png") else a for a in args]
     _one_line_error(_plot(result_file, *args), expected)
     assert list(tmp_path.iterdir()) == []
     assert not result_file.with_suffix(".png").exists()

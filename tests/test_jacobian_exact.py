@@ -69,7 +69,7 @@ def _drives(mode, kernel, y):
                 Drive(STRESS, 0.0, _held(kernel, y, w2), w2), rate[2]]
     if mode == "ramp":
         return [Drive(STRESS, 0.0, s[0]), Drive(STRESS, 0.0, s[1]), Drive(STRESS, 20.0, s[2])]
-    if mode == "spring":  # device strain = the sample's: the spring is relaxed at the start
+    if mode in ("spring", "spring_kappa"):  # device strain = the sample's: spring relaxed
         return [Drive(STRESS, 0.0, s[0]), Drive(STRESS, 0.0, s[1]),
                 Drive(SPRING, 1e-4, s[2], stiffness=2e8, strain0=-y[2])]
     raise ValueError(mode)
@@ -77,10 +77,10 @@ def _drives(mode, kernel, y):
 
 def _system(mode, kernel, y):
     drives = _drives(mode, kernel, y)
-    if mode == "kappa":  # targets 0.5 % off the state: the drift correction acts
-        drives = [Drive(d.kind, d.rate, 1.005 * d.target) if d.kind == STRESS else d
-                  for d in drives]
-    return ElementSystem(kernel, drives, 0.0, kappa=0.7 if mode == "kappa" else 0.0,
+    if mode in ("kappa", "spring_kappa"):  # targets 0.5 % off: the drift correction acts
+        drives = [Drive(d.kind, d.rate, 1.005 * d.target, d.weights, d.stiffness, d.strain0)
+                  if d.kind in (STRESS, SPRING) else d for d in drives]
+    return ElementSystem(kernel, drives, 0.0, kappa=0.7 if "kappa" in mode else 0.0,
                          T_a=3e-5 if mode == "T_a" else 0.0)
 
 
@@ -111,7 +111,8 @@ CASES = [
     ("relaxational", False, 0.0), ("relaxational", True, 0.0),
     ("dense_flow", False, None), ("dense_flow", True, 0.0),
 ]
-MODES = ["strain", "one_stress", "two_radial", "mean_p", "ramp", "spring", "kappa", "T_a"]
+MODES = ["strain", "one_stress", "two_radial", "mean_p", "ramp", "spring", "kappa",
+         "spring_kappa", "T_a"]
 
 
 @pytest.mark.parametrize("name,alpha1_term,T_alpha", CASES)
@@ -124,7 +125,7 @@ def test_exact_jacobian_matches_complex_step_and_differences(name, alpha1_term, 
         for k in range(2):
             kernel, y = _state(level, rng)
             system = _system(mode, kernel, y)
-            t = 0.5 if mode in ("ramp", "spring") else 0.0
+            t = 0.5 if mode in ("ramp", "spring", "spring_kappa") else 0.0
             if k == 0:
                 v = system.solve_rates(t, list(y))[0]
                 system._v_cache = list(v)
@@ -243,3 +244,19 @@ def test_fallbacks_to_complex_step_are_counted():
 def test_generator_hash_recorded():
     module = (ROOT / "gsh_lab" / "models" / "_element_generated.py").read_text()
     assert f"generator sha256: {generator_digest('generate_element_partials.py')}" in module
+
+
+def test_rates_of_the_last_rhs_are_reused_only_at_its_state():
+    """The Jacobian reuses the rates the last rhs solved only at that same (t, y): after
+    rhs(t, y1), the Jacobian at y2 solves its own rates (it equals the complex step there)."""
+    level = _level("relaxational", False)
+    rng = np.random.default_rng(5)
+    kernel, y1 = _state(level, rng)
+    system = _system("two_radial", kernel, y1)
+    y2 = y1.copy()
+    y2[3:6] *= 1.02  # another elastic strain: other held rates
+    system.rhs(0.0, y1)
+    J2 = system.jacobian(0.0, y2)
+    assert _row_scaled(J2, system.jacobian_complex_step(0.0, y2), RTOL_EXACT) <= 1.0
+    J1_stale = ElementSystem(kernel, system.drives, 0.0).jacobian(0.0, y1)
+    assert _row_scaled(J2, J1_stale, 1e-3) > 1.0  # the two states' Jacobians do differ

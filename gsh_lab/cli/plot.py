@@ -77,7 +77,11 @@ def plot(result, output, kind, x, y, logx, logy, title, overwrite):
     if output.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise InputError("needs a .png, .pdf or .svg file name", str(output))
     check_output_path(output, overwrite, "plot")
-    from gsh_lab.result.plot import draw
+    from gsh_lab.result.plot import draw, variables_in
+
+    if kind == "shear" and "gamma_xy" not in variables_in(runs):
+        raise InputError("--kind shear needs a simple-shear result (gamma_xy); this one has "
+                         "none: use --kind auto", str(result), "--kind")
 
     draw(runs, info, output, kind=kind, x=x, y=y, title=title, logx=logx, logy=logy)
     click.echo(f"wrote {output}")

@@ -47,7 +47,9 @@ sample's initial state; SI units (Pa, s).
            stress_controlled (JSON), newton_iterations, newton_failures, T_a,
            shear (JSON: the simple-shear control, or null), method_used (the method
            that ran the stage, and why if it was a fallback), jacobian (its kind),
-           grid_nfev (only after a grid method's fallback), jammed_at [s] and
+           jacobian_exact and jacobian_fallbacks (Jacobians by the implicit function
+           theorem, and by complex step; not on the fast path), grid_nfev (only
+           after a grid method's fallback), jammed_at [s] and
            eps_s_at_jamming (only on stages that start unjammed; NaN if the
            sample did not jam in the stage)
 """

@@ -34,11 +34,11 @@ Model-level rule ("model no more than a scene needs")
   density ``rho_0`` and mean stress ``p_0``; ``e_p = g_p f^2`` of [3b-17], ``rate``
   as above; ``P_T = g_p T_g^2`` [2b-5, gc5] with ``T_g = T_a``). With the shipped
   illustrative values that is about 1e3 /s at 500 kPa (set I), or ``T_a`` about
-  800 (in units of ``f0`` /s) at 100 kPa -- tapping at the agitation of rapid dense
-  flow; the ``T_a`` of the relaxational tapping and vibration scenes (1e-4) gives
-  ``P_T`` some 1e-17 of ``p_0``. Needs the set's dense-flow parameters
-  (``b0_rho_cp, b1_rho_cp, a_b1, eta10_over_b0_rho_cp``); without them the row
-  does not apply. It covers everything the relaxational level does.
+  500 to 1000 (in units of ``f0`` /s; rho/rho_cp 0.93 to 0.80) at 100 kPa --
+  tapping at the agitation of rapid dense flow; the ``T_a`` of the relaxational
+  tapping and vibration scenes (1e-4) gives ``P_T`` some 1e-17 of ``p_0``. Needs the
+  set's dense-flow parameters (``b0_rho_cp, b1_rho_cp, a_b1, eta10_over_b0_rho_cp``);
+  without them the row does not apply. It covers everything the relaxational level does.
 
 Forcing ``hypoplastic`` on a scene that needs ``T_g`` dynamics (held stress,
 ``T_a``, ``T_g0``) is refused; forcing it at low rates is allowed with a warning.
@@ -282,8 +282,10 @@ def choose_level(protocol: Protocol, params: ParameterSet) -> tuple[str, str]:
     """Apply the model-level rule (module docstring); returns ``(level, reason)``."""
     dense = dense_flow_requirements(protocol, params)
     if dense:
-        return "dense_flow", "kinetic pressure and viscous stress matter: " + "; ".join(
-            r for _, r in dense)
+        sheared = any(path.endswith(".control") for path, _ in dense)
+        what = ("the kinetic pressure and the viscous stress matter" if sheared
+                else "the kinetic pressure matters")
+        return "dense_flow", f"{what}: " + "; ".join(r for _, r in dense)
     needs = level_requirements(protocol, params)
     if needs:
         return "relaxational", "T_g dynamics needed: " + _summarise([r for _, r, _ in needs])
