@@ -22,26 +22,36 @@
 #   0.93 ('strong' ends that stage at once: it stops at 0.93001 in the first).
 #   Both then get the same T_a = 9000 until Delta has relaxed to 1e-4.
 #   The viscous pressure and shear stress are off (zeta1_over_eta1 = 0,
-#   eta10_over_b0_rho_cp = 0): [gc5] has none, there is no shear here, and
-#   the compaction rate (up to ~1e3 /s) would add at most about 1 % of P_T;
-#   with them the stabilized rate form of the held stresses
-#   (gsh_lab/models/dense_flow.py) cannot follow the T_g step of ~1e-11 s
-#   (the stage stops: stress target lost, or the control stiffness falls).
-# Expected signature: (a) at the common T_a the sample coming from the soft
-#   T_a (T_a raised) dilates slightly and its Delta drops; the one coming from
-#   the strong T_a (T_a lowered) compacts extra and its Delta rises; both
-#   jumps follow from holding P with the density fixed to first order,
-#   (1 - alpha) B Delta^1.5 + g_p T_a^2 = P; then compaction resumes.
-#   (b) memory: at the same density and under the same T_a the two samples
-#   differ in Delta and their densities evolve differently (the one that was
-#   tapped strongly stays ahead); the difference is all Delta's: the 'soft'
-#   sample passes through the state (rho, Delta) the 'strong' one had after
-#   its jump, and from there on follows it, a pure delay. (c) once Delta has
-#   relaxed both end at the same density, g_p(rho) T_a^2 = P: the memory is
-#   gone. Lowering T_a from there compacts the sample to the new g_p T_a^2 = P
-#   (not run here); raising it would need Delta < 0 (the element stops as
-#   Delta -> 0), so the paper's reversible change in both directions is not
-#   shown.
+#   eta10_over_b0_rho_cp = 0): [gc5] has none and there is no shear here. With
+#   the shipped viscosities the compaction itself (up to ~3e3 /s at the start
+#   of the first stage) would add a viscous pressure of up to ~4 % of P_T, but
+#   during a T_g step (rates of 1e8-1e9 /s for ~1e-10 s) thousands of times
+#   P_T, and the held-stress rate form (gsh_lab/models/dense_flow.py) cannot
+#   follow it: the stage stops at its start (the held stress, including the
+#   viscous stress at the start rates, misses its target) or at the step (the
+#   control stiffness falls).
+# Expected signature: at held P and settled T_g = T_a, [gc5] fixes Delta as a
+#   function of rho: (rho, Delta) on one curve per T_a.
+#   (a) the jump: at the common T_a the sample coming from the soft T_a (T_a
+#   raised) dilates slightly and its Delta drops; the one coming from the
+#   strong T_a (T_a lowered) compacts extra and its Delta rises. Held P plus
+#   the elastic path dDelta = (1 - alpha) d ln rho during the ~1e-10 s T_g
+#   step predict both jumps; to first order (density fixed) it is the paper's
+#   "mainly a change in Delta". Then compaction resumes.
+#   (b) memory: the two samples reach the same density with different Delta
+#   (the hidden variable: different T_a before, so a different point of
+#   [gc5]); under the same T_a their futures differ although rho was equal.
+#   The Delta difference at the switch becomes, through the jump, a density
+#   lead of ~0.2 %, which then persists as a pure delay: the 'soft' sample
+#   passes through the (rho, Delta) the 'strong' one had after its jump and
+#   follows it from there (after the step the state is one-dimensional).
+#   (c) once Delta has relaxed (P_T ~ 0.99 P at the stage end, Delta = 1e-4),
+#   the density is the one held P gives, g_p(rho) T_a^2 + (1 - alpha) B
+#   Delta^1.5 = P, for both samples (they end on the same condition, so equal
+#   end densities are by construction). Lowering T_a from there compacts the
+#   sample to the new g_p T_a^2 = P (not run here); raising it would need
+#   Delta < 0 (the element stops as Delta -> 0), so the paper's reversible
+#   change in both directions is not shown.
 name: memory_effect
 description: Compaction under strong T_a at held pressure; memory through Delta (dense flow)
 material:

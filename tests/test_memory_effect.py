@@ -114,9 +114,12 @@ def test_the_jump_of_Delta_and_density_when_T_a_changes(sample, sign):
 
 
 def test_memory_the_difference_is_all_Delta():
-    """(b): under the same T_a the sample tapped strongly last stays ahead; the 'soft' one passes
-    through the (rho, Delta) the 'strong' one had after its jump and then follows it with a
-    constant delay: (rho, Delta) is the whole state."""
+    """(b): the two samples had the same density and different Delta at the switch (the
+    previous test); under the same T_a the one tapped strongly last stays ahead (the Delta
+    difference became a density lead through the jump). After the T_g step the state is
+    one-dimensional: the 'soft' sample passes through the (rho, Delta) the 'strong' one had
+    after its jump and then follows it with a constant delay -- the lead persists as a delay
+    (a check that nothing but (rho, Delta) carries the history)."""
     soft, strong = stage("soft", "same_T_a").data, stage("strong", "same_T_a").data
     T_a = stage("soft", "same_T_a").spec.T_a
     ts = soft["time"] - soft["time"][0]
@@ -145,8 +148,10 @@ def test_memory_the_difference_is_all_Delta():
 
 
 def test_after_Delta_relaxed_the_density_is_the_thermodynamic_one():
-    """(c, the part this element shows): once Delta has relaxed, P ~ P_T and both samples end
-    at the density g_p(rho) T_a^2 = P - (1 - alpha) B Delta^1.5: the memory is gone."""
+    """(c, the part this element shows): once Delta has relaxed, P ~ P_T and each sample ends
+    at the density held P gives, g_p(rho) T_a^2 = P - (1 - alpha) B Delta^1.5 (the
+    kinetic-pressure coefficient against the run). The two end densities are equal by
+    construction (same end condition); checked to show the delay closed up."""
     r = result()
     params = r.scene.params
     ends = []
