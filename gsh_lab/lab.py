@@ -319,12 +319,17 @@ def run_stages(scene: Scene, plan: SamplePlan, element) -> SampleResult:
             failed = True
             continue
         if system.residual(t, list(y)) > max(1e-6, 10.0 * scene.rtol):
+            viscous = (getattr(type(system.kernel), "viscous_stress", Kernel.viscous_stress)
+                       is not Kernel.viscous_stress)
             results.append(StageResult(
                 stage, index, STOPPED,
                 "a held stress target differs from the sample's stress at the stage start "
                 f"(sigma = {', '.join(f'{s / 1e3:.6g}' for s in stress_now)} kPa"
                 f"{element.mismatch_note}); use 'stress: hold' or a stress_rate stage to get "
-                "there",
+                "there" + (
+                    " (on the dense-flow level the held stress includes the viscous stress "
+                    "at the rates solved at the stage start: a sample that starts flowing "
+                    "fast cannot hold its static stress)" if viscous else ""),
                 "stress_target_mismatch"))
             failed = True
             continue
