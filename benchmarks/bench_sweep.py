@@ -1,24 +1,38 @@
 """Benchmark: a Latin-hypercube sweep of the hypoplastic drained triaxial (``gsh-lab sweep``).
 
-For each storage layout (``packed``, ``per-run``) prints the number of runs and workers,
-the sweep's wall time, the serial single-run time (protocol parse + scene build + solve
-of one run of the design, outputs collected: the mean over a spread of the design's
-runs, measured in this process just before), the ideal time
-``runs x single-run / workers``, the ratio wall / ideal, a bare-parallel baseline (parse + build +
-solve of every run on the same number of forked processes, nothing recorded: what this
-machine gives in parallel right now) and the ratio to it, and the per-run overhead
-breakdown (in the workers: recording the run's tree, and for the packed layout packing
-the chunk into columns, pickling and journalling it, for the per-run layout the HDF5
-encoding; in the parent: reading the packed entry back, or journalling and copying the
-per-run image; at the end: the file).
+The issue's floor: 1000 runs <= 10 s on a 2-core machine, all runs in the file, and the
+wall time within 1.3x of ``runs x single-run time / workers`` (the ideal). On a shared
+machine the single-run time drifts by tens of per cent within a minute, so a
+calibration measured once, long before the sweep, misjudges the ideal. This script
+therefore measures in ``--repeat`` rounds (default 5), each of:
+
+1. *calibration*: the serial single-run time (protocol parse + scene build + solve of
+   one run of the design, outputs collected), the mean over a fixed subset of the
+   design (every ``--every``-th run, default 4: 250 runs; the per-run times vary over
+   the design, and a strided subset holds its share of the slow runs -- the script
+   checks, once at the start, the subset's mean against the whole design's from one
+   serial pass over every run), measured just before the bare run and again right
+   after the sweep: the ideal uses their mean, and their ratio is printed as the
+   round's drift;
+2. a *bare parallel* run: parse + build + solve of every run on the same number of
+   forked processes, nothing recorded (what this machine gives in parallel right now);
+3. the *sweep* (``run_sweep``, the ``--layout``, default packed).
+
+Per round it prints the sweep's wall time, the ratio wall / ideal (ideal from the
+round's calibration), the ratio to bare parallel and bare / ideal (the machine's
+share); then the median and range of each over the rounds. Once, before the rounds: the
+per-run cost breakdown (serial, over the subset: parse + build, solve, recording the
+run's tree in the worker, for the packed layout packing the chunk into columns,
+pickling and journalling it, reading the entry back in the parent and the file at the
+end; for the per-run layout the HDF5 encoding and the parent's journal + copy), and the
+per-run costs inside each sweep.
 
     python benchmarks/bench_sweep.py [--sweep sweeps/lhs_drained_triaxial.yaml]
-                                     [--runs 1000] [-j 2] [--calibrate 0]
-                                     [--layout packed|per-run|both]
+                                     [--runs 1000] [-j 2] [--repeat 5] [--every 4]
+                                     [--layout packed|per-run]
 
-The issue's floor: 1000 runs <= 10 s on a 2-core machine, and a ratio <= 1.3. Machines
-here are shared and noisy: the load average (other processes) is printed with the
-figures; quote ratios of one run, not absolute times.
+Machines here are shared and noisy: the load average (other processes) is printed with
+the figures; quote the ratios, not absolute times.
 """
 
 from __future__ import annotations
@@ -49,7 +63,8 @@ def calibrate(spec, picks, tmp: Path) -> dict:
     """Serial per-run costs [s] over the runs ``picks`` (means)."""
     plan = make_plan(spec, "bench_sweep", "packed")
     execute(plan, picks[0])  # warm-up: lazy imports, the parameter cache
-    outs = [execute(plan, i) for i in picks]
+    # numbered 0..k-1: the subset's columns then fill a file of k runs
+    outs = [dataclasses.replace(execute(plan, i), index=j) for j, i in enumerate(picks)]
     cost = {"single run": statistics.fmean(o.timing.get("build", 0.0) + o.timing.get("solve", 0.0)
                                            for o in outs),
             "parse + build": statistics.fmean(o.timing.get("build", 0.0) for o in outs),
@@ -137,76 +152,116 @@ def bare_parallel(spec, workers: int) -> float:
     return time.perf_counter() - t0
 
 
+def single_run(plan, picks) -> float:
+    """The serial single-run time [s]: the mean of parse + build + solve (outputs
+    collected, nothing recorded) over the runs ``picks``."""
+    return statistics.fmean(bare_run(plan, i) for i in picks)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sweep", default=str(ROOT / "sweeps" / "lhs_drained_triaxial.yaml"))
     ap.add_argument("--runs", type=int, default=None, help="override the sweep's run count")
     ap.add_argument("-j", "--jobs", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--calibrate", type=int, default=0,
-                    help="runs measured serially for the single-run time and the overheads "
-                         "(default 0: every run of the design -- the solve times have a heavy "
-                         "tail, a few runs cost 100x the median, so a sample misjudges the mean)")
-    ap.add_argument("--layout", choices=("packed", "per-run", "both"), default="both")
-    ap.add_argument("--repeat", type=int, default=3,
-                    help="packed-layout sweeps (each after a bare-parallel baseline); the "
-                         "per-run layout runs once")
+    ap.add_argument("--repeat", type=int, default=5,
+                    help="rounds of calibration, bare parallel run and sweep")
+    ap.add_argument("--every", type=int, default=4,
+                    help="the calibration subset: every N-th run of the design")
+    ap.add_argument("--layout", choices=("packed", "per-run"), default="packed")
     args = ap.parse_args()
 
     spec = load_sweep(args.sweep)
     if args.runs is not None:
         spec = dataclasses.replace(spec, n_runs=args.runs)
     n = spec.n_runs
-    k = min(args.calibrate, n) if args.calibrate > 0 else n
-    picks = sorted({round(i * (n - 1) / max(k - 1, 1)) for i in range(k)})
-    layouts = ("packed", "per-run") if args.layout == "both" else (args.layout,)
+    picks = list(range(0, n, max(args.every, 1)))
+    plan = make_plan(spec, "bench_sweep", "packed")
 
-    print(f"sweep            {spec.name} ({spec.design}, {', '.join(spec.keys)})")
-    print(f"load average     {_load()} (1, 5, 15 min; before calibration)")
+    print(f"sweep            {spec.name} ({spec.design}, {', '.join(spec.keys)}), {n} runs, "
+          f"{args.jobs} workers, layout {args.layout}")
+    print(f"load average     {_load()} (1, 5, 15 min; at the start)")
+    bare_run(plan, 0)  # warm-up: lazy imports, the parameter cache
+    # the subset against the whole design, from ONE serial pass over every run (the same
+    # machine state for both): the subset's mean, and those of the other strided subsets
+    times = [bare_run(plan, i) for i in range(n)]
+    whole = statistics.fmean(times)
+    k = max(args.every, 1)
+    offsets = [statistics.fmean(times[o::k]) / whole for o in range(k)]
+    print(f"calibration set  every {k}th run ({len(picks)} runs); one serial pass over the "
+          f"whole design: mean {1e3 * whole:.3f} ms, median "
+          f"{1e3 * statistics.median(times):.3f} ms, max {1e3 * max(times):.3f} ms; the "
+          f"subset's mean / the whole's {offsets[0]:.3f} (the {k} strided subsets: "
+          + ", ".join(f"{r:.3f}" for r in offsets) + ")")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         cost = calibrate(spec, picks, tmp)
         single = cost["single run"]
-        print(f"single run       {1e3 * single:.2f} ms  (parse + build + solve, outputs "
-              f"collected; mean over {len(picks)} runs of the design, serial)")
-        print("per-run costs (serial measurements, ms; share of one run):")
+        print(f"per-run costs (serial, over the calibration set, ms; share of one run of "
+              f"{1e3 * single:.2f} ms):")
         for name, v in cost.items():
             if name.endswith("[kB]"):
-                print(f"  {name:<38s} {v:7.1f}")
+                print(f"  {name:<44s} {v:7.1f}")
             elif name != "single run":
-                print(f"  {name:<38s} {1e3 * v:7.3f}   {v / single:6.1%}")
-        ideal = n * single / args.jobs
-        for layout in layouts:
-            for rep in range(args.repeat if layout == "packed" else 1):
-                bare = bare_parallel(spec, args.jobs)
-                out = tmp / f"sweep-{layout}-{rep}.h5"
-                load = _load()
-                t0 = time.perf_counter()
-                report = run_sweep(spec, out, workers=args.jobs, progress=False,
-                                   command="bench_sweep", layout=layout)
-                wall = time.perf_counter() - t0
-                size = out.stat().st_size
-                out.unlink()
-                counts = ", ".join(f"{c} {s}" for s, c in sorted(report.counts.items()))
-                print(f"\n[{layout}, run {rep + 1}]")
-                print(f"runs             {n}  ({counts})")
-                print(f"workers          {args.jobs}")
-                print(f"wall             {wall:.2f} s   (file {size / 1e6:.1f} MB)")
-                print(f"ideal            {ideal:.2f} s   (runs x single run / workers)")
-                print(f"ratio            {wall / ideal:.2f}   (wall / ideal; the issue asks "
-                      "<= 1.3)")
-                print(f"bare parallel    {bare:.2f} s   (parse + build + solve of every run on "
-                      f"{args.jobs} forked processes, nothing recorded, just before)")
-                print(f"ratio to bare    {wall / bare:.2f}   (the sweep's own overhead; "
-                      f"bare / ideal = {bare / ideal:.2f} is the machine's)")
-                print(f"floor 10 s       {'met' if wall <= 10.0 else 'NOT met'}")
-                print(f"load average     {load} at the start, {_load()} at the end")
-                if report.ran:
-                    t = report.timing
-                    print("inside the sweep (mean ms per run): "
-                          + ", ".join(f"{name} {1e3 * t[name] / report.ran:.2f}"
-                                      for name in ("build", "solve", "record", "pack", "encode",
-                                                   "parent") if name in t)
-                          + f"; file at the end {1e3 * t.get('write', 0.0):.0f} ms in all")
+                print(f"  {name:<44s} {1e3 * v:7.3f}   {v / single:6.1%}")
+
+        def one_sweep(rep: int):
+            out = tmp / f"sweep-{rep}.h5"
+            t0 = time.perf_counter()
+            report = run_sweep(spec, out, workers=args.jobs, progress=False,
+                               command="bench_sweep", layout=args.layout)
+            wall = time.perf_counter() - t0
+            size = out.stat().st_size
+            with h5py.File(out) as f:
+                in_file = int(f.attrs["n_runs"])
+            out.unlink()
+            return wall, report, size, in_file
+
+        def inside(report) -> str:
+            t = report.timing
+            return ("mean ms per run: " + ", ".join(
+                f"{name} {1e3 * t[name] / report.ran:.2f}"
+                for name in ("build", "solve", "record", "pack", "encode", "parent")
+                if name in t) + f"; file at the end {1e3 * t.get('write', 0.0):.0f} ms in all")
+
+        rows = []
+        for rep in range(args.repeat):
+            load = _load()
+            before = single_run(plan, picks)
+            bare = bare_parallel(spec, args.jobs)
+            wall, report, size, in_file = one_sweep(rep)
+            after = single_run(plan, picks)
+            single = (before + after) / 2
+            ideal = n * single / args.jobs
+            rows.append((wall, ideal, bare, after / before))
+            counts = ", ".join(f"{c} {s}" for s, c in sorted(report.counts.items()))
+            print(f"\n[round {rep + 1}]  load {load} at the start, {_load()} at the end")
+            print(f"  single run     {1e3 * single:.3f} ms  (serial calibration: "
+                  f"{1e3 * before:.3f} just before the bare run, {1e3 * after:.3f} right "
+                  "after the sweep; the mean)")
+            print(f"  wall           {wall:.2f} s   ({n} runs: {counts}; {in_file} in the "
+                  f"file, {size / 1e6:.1f} MB); floor 10 s {'met' if wall <= 10 else 'NOT met'}")
+            print(f"  ideal          {ideal:.2f} s   (runs x single run / workers)")
+            print(f"  bare parallel  {bare:.2f} s   (just before the sweep)")
+            print(f"  ratio          {wall / ideal:.2f}   (wall / ideal; the issue asks <= 1.3);"
+                  f" ratio to bare {wall / bare:.2f}, bare / ideal {bare / ideal:.2f}")
+            if report.ran:
+                print(f"  inside the sweep: {inside(report)}")
+
+        def stat(name: str, values: list[float]) -> None:
+            print(f"  {name:<16s} median {statistics.median(values):.2f}, range "
+                  f"{min(values):.2f}-{max(values):.2f}  ("
+                  + ", ".join(f"{v:.2f}" for v in values) + ")")
+
+        print(f"\nover the {len(rows)} rounds:")
+        stat("wall [s]", [r[0] for r in rows])
+        stat("ratio", [r[0] / r[1] for r in rows])
+        stat("ratio to bare", [r[0] / r[2] for r in rows])
+        stat("bare / ideal", [r[2] / r[1] for r in rows])
+        stat("drift", [r[3] for r in rows])
+
+        print("  (drift: the single-run time after the sweep over that before the bare run; "
+              "far from 1, the machine's speed changed within the round)")
+
 
 if __name__ == "__main__":
     main()

@@ -329,3 +329,66 @@ class AxisymmetricSystem:
         out["elastic_strain"] = diag(0.0 - ur, 0.0 - ua)
         out["strain_rate"] = diag(0.0 - v_r, 0.0 - v_a)
         return out
+
+
+# -- many samples at once (the batch integrator, gsh_lab.solver.batch) --------------------
+
+def batch_constants(system: AxisymmetricSystem) -> tuple[float, ...]:
+    """The constants of one sample and stage, in the order ``build`` takes them (those
+    :class:`AxisymmetricSystem` builds its closures from)."""
+    k = system.kernel
+    return (k.x0, k.B0, k.xb, k.nB, k.inv_BA, k.ab0, k.a_alpha, k.a10, k.a_alpha1, k.lf0,
+            k.k_lf, k.inv_ratio, -system.general.drives[2].rate, system.radial_rate)
+
+
+class StackedRates:
+    """Right-hand sides and Jacobians of ``N`` fast-path samples at once, on one branch.
+
+    The generated closures take arrays: built with every constant an array over the
+    samples (:func:`batch_constants`), one call evaluates all ``N`` samples' rates at
+    states ``Y`` (4, N), elementwise -- the same arithmetic as :meth:`AxisymmetricSystem.rhs`
+    per sample, to rounding. ``branch`` is the sign of ``delta = v_a - v_r`` assumed for
+    every sample (that of the axial rate: -1 in axial compression).
+    """
+
+    def __init__(self, systems: list[AxisymmetricSystem], branch: int):
+        consts = np.array([batch_constants(s) for s in systems], dtype=float).T  # (14, N)
+        fb = build(*consts, _exp=np.exp, _sqrt=np.sqrt)
+        key = "pos" if branch > 0 else "neg"
+        self._rhs, self._jac = fb[f"rhs_{key}"], fb[f"jac_{key}"]
+        self.branch = branch
+        self.n = len(systems)
+        self.x0 = consts[0]
+        self.conv = np.array([s.conv for s in systems], dtype=float)
+        self.x_lp = np.array([s.x_lp for s in systems], dtype=float)
+        self._J = np.empty((16, self.n))
+
+    def rates(self, Y) -> tuple[np.ndarray, np.ndarray]:
+        """``(F, ok)``: ``dy/dt`` (4, N) at states ``Y`` (4, N), and per sample whether the
+        closed form holds there on this branch: inside the elastic domain and the density
+        window (the tests of :meth:`AxisymmetricSystem.rhs_grid`), the solved ``delta`` of
+        the assumed sign, every rate finite. Where ``ok`` is False, ``F`` is meaningless
+        (the single-sample path would hand over to the other branch or the general path)."""
+        ea, er, ua, ur = Y
+        with np.errstate(all="ignore"):
+            D = -(ua + 2.0 * ur)
+            x = self.x0 * np.exp(-(ea + 2.0 * er))
+            ok = ((D > 0.0) & (D * self.conv >= _SQRT15 * np.abs(0.6666666666666666 * (ua - ur)))
+                  & (self.x_lp < x) & (x < 1.0))
+            f, delta = self._rhs(ea, er, ua, ur)
+            F = np.empty((4, self.n))
+            for i in range(4):
+                F[i] = f[i]
+            ok &= (self.branch * delta >= 0.0) & np.isfinite(F).all(axis=0)
+        return F, ok
+
+    def jacobians(self, Y) -> np.ndarray:
+        """The exact Jacobians ``d(dy/dt)/dy`` (16, N) at states ``Y`` (4, N), row-major
+        per sample (entry ``4 i + j`` is ``d f_i / d y_j``)."""
+        J = self._J
+        with np.errstate(all="ignore"):
+            rows = self._jac(*Y)
+            for i in range(4):
+                for j in range(4):
+                    J[4 * i + j] = rows[i][j]
+        return J

@@ -132,23 +132,53 @@ def protocol_text(data: dict) -> str:
     return json.dumps(data, indent=1, ensure_ascii=False)
 
 
-def execute(plan: SweepPlan, index: int) -> RunOutcome:
-    """Run ``index`` of the plan; never raises for a bad combination or a breakdown."""
-    from gsh_lab.lab import RunResult, run_sample
+def build_run(plan: SweepPlan, index: int):
+    """Run ``index``'s scene: its values applied to the base protocol, parsed, built.
+    Raises :class:`~gsh_lab.errors.InputError` for a combination the parser or the scene
+    checks refuse."""
     from gsh_lab.protocol.parse import parse_protocol_data
     from gsh_lab.scene.build import build_scene
 
     spec = plan.spec
-    run_id = plan.run_id(index)
-    values = plan.values[index]
+    data = spec.protocol_for(plan.values[index])
+    prot = parse_protocol_data(data, protocol_text(data), spec.protocol_path.name,
+                               spec.protocol_path.parent)
+    return build_scene(prot, parameter_set=parameter_set_for(plan, prot))
+
+
+def breakdown_reason(samples) -> str:
+    """The one-line reason of a run whose stages did not all complete."""
+    return "; ".join(f"{s.plan.spec.name}/{st.spec.name}: {st.status}: {st.message}"
+                     for s in samples for st in s.stages if not st.ok and st.status != "skipped")
+
+
+def finish_run(plan: SweepPlan, index: int, status: str, reason: str, result, times,
+               timing: dict) -> RunOutcome:
+    """A run's outcome from its result (None if it could not be built or failed):
+    summary rows, its tree, and for the per-run layout its HDF5 image."""
+    t2 = time.perf_counter()
+    rows = summary_rows(plan.spec, result, times)
+    tree = record(plan, index, status, reason, result, rows)
+    t3 = time.perf_counter()
+    timing["record"] = t3 - t2
+    outcome = RunOutcome(index, plan.run_id(index), status, reason, rows, tree=tree,
+                         timing=timing)
+    if plan.layout == PER_RUN:
+        outcome.image = encode_image(tree, f"gsh-lab-sweep-run-{plan.token}-{outcome.run_id}")
+        outcome.tree = None
+        timing["encode"] = time.perf_counter() - t3
+    return outcome
+
+
+def execute(plan: SweepPlan, index: int) -> RunOutcome:
+    """Run ``index`` of the plan; never raises for a bad combination or a breakdown."""
+    from gsh_lab.lab import RunResult, run_sample
+
     timing = {}
     t0 = time.perf_counter()
     result, status, reason, times = None, OK, "", []
     try:
-        data = spec.protocol_for(values)
-        prot = parse_protocol_data(data, protocol_text(data), spec.protocol_path.name,
-                                   spec.protocol_path.parent)
-        scene = build_scene(prot, parameter_set=parameter_set_for(plan, prot))
+        scene = build_run(plan, index)
         timing["build"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         samples = []
@@ -159,26 +189,13 @@ def execute(plan: SweepPlan, index: int) -> RunOutcome:
         result = RunResult(scene, samples, time.perf_counter() - t1)
         timing["solve"] = result.wall_time
         if not result.ok:
-            status = BREAKDOWN
-            reason = "; ".join(
-                f"{s.plan.spec.name}/{st.spec.name}: {st.status}: {st.message}"
-                for s in samples for st in s.stages if not st.ok and st.status != "skipped")
+            status, reason = BREAKDOWN, breakdown_reason(samples)
     except InputError as exc:
         status, reason = INVALID, exc.one_line()
     except Exception as exc:  # a safety net: one broken run must not stop the sweep
         status, reason = ERROR, f"{type(exc).__name__}: {exc}"
         result = None
-    t2 = time.perf_counter()
-    rows = summary_rows(spec, result, times)
-    tree = record(plan, index, status, reason, result, rows)
-    t3 = time.perf_counter()
-    timing["record"] = t3 - t2
-    outcome = RunOutcome(index, run_id, status, reason, rows, tree=tree, timing=timing)
-    if plan.layout == PER_RUN:
-        outcome.image = encode_image(tree, f"gsh-lab-sweep-run-{plan.token}-{run_id}")
-        outcome.tree = None
-        timing["encode"] = time.perf_counter() - t3
-    return outcome
+    return finish_run(plan, index, status, reason, result, times, timing)
 
 
 def execute_chunk(plan: SweepPlan, indices: list[int], journal=None):
