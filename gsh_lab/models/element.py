@@ -83,7 +83,8 @@ def to_user(strain_tension_positive):
 
 
 def _solve_small(J, F):
-    """Solve ``J x = F`` for n <= 3 by Gaussian elimination (float or complex, no numpy)."""
+    """Solve a small ``J x = F`` (the held-stress rows: up to 3 in principal axes, 6 on the
+    tensor element) by Gaussian elimination with pivoting (float or complex, no numpy)."""
     n = len(F)
     if n == 1:
         return [F[0] / J[0][0]]
@@ -247,7 +248,6 @@ class ElementSystem:
                 dv = _solve_small(Jss, F)
             except (ZeroDivisionError, OverflowError):
                 break
-            vmax = 0.0
             step = 0.0
             for n, i in enumerate(S):
                 v[i] -= dv[n]

@@ -73,6 +73,7 @@ from gsh_lab.models.element import (
     STRAIN_RATE,
     STRESS,
     Drive,
+    _solve_small,
     complex_step_jacobian,
     describe_jacobians,
     to_user,
@@ -324,25 +325,6 @@ def rotate_state(y, R):
     return np.array(to_voigt(e) + to_voigt(u) + list(y[12:]), dtype=float)
 
 
-def _solve(J, F):
-    """Solve ``J x = F`` (small, float or complex) by Gaussian elimination with pivoting."""
-    n = len(F)
-    A = [list(row) + [F[i]] for i, row in enumerate(J)]
-    for k in range(n):
-        piv = max(range(k, n), key=lambda i: abs(A[i][k]))
-        A[k], A[piv] = A[piv], A[k]
-        for i in range(k + 1, n):
-            f = A[i][k] / A[k][k]
-            if f != 0.0:
-                for j in range(k, n + 1):
-                    A[i][j] -= f * A[k][j]
-    out = [0.0] * n
-    for i in range(n - 1, -1, -1):
-        s = A[i][n] - sum(A[i][j] * out[j] for j in range(i + 1, n))
-        out[i] = s / A[i][i]
-    return out
-
-
 class TensorElementSystem:
     """Closed right-hand side of the tensor element under mixed control, for one stage.
 
@@ -422,7 +404,7 @@ class TensorElementSystem:
             F = [self._held(w, sdot) - g_ for w, g_ in zip(self.W, goal)]
             Jss = [[sum(w[a] * J[a][j] for a in range(6)) for j in S] for w in self.W]
             try:
-                dv = _solve(Jss, F)
+                dv = _solve_small(Jss, F)
             except (ZeroDivisionError, OverflowError):
                 break
             step = 0.0
