@@ -26,15 +26,51 @@ def atomic_write(path: str | Path, data: str | bytes | Iterable[bytes],
         if text:
             with os.fdopen(fd, "w", encoding="utf-8", newline=newline) as fh:
                 fh.write(data)
-        else:
+        elif isinstance(data, (bytes, bytearray, memoryview)):
             with os.fdopen(fd, "wb") as fh:
-                for part in [data] if isinstance(data, (bytes, bytearray, memoryview)) else data:
-                    fh.write(part)
+                fh.write(data)
+        else:
+            try:
+                _write_buffers(fd, list(data))
+            finally:
+                os.close(fd)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+#: the most buffers one ``os.writev`` call takes (POSIX IOV_MAX; 1024 on Linux)
+_IOV_MAX = 1024
+if hasattr(os, "sysconf"):
+    try:
+        _IOV_MAX = max(16, min(os.sysconf("SC_IOV_MAX"), 1024))
+    except (OSError, ValueError):
+        pass
+
+
+def _write_buffers(fd: int, parts: list) -> None:
+    """Write the buffers ``parts`` to the file descriptor ``fd`` one after the other:
+    ``os.writev``, many buffers per system call (a sweep's journal entry is some
+    hundreds of small arrays: one ``write`` each costs about five times as much), else
+    (Windows) one joined write."""
+    if not hasattr(os, "writev"):
+        os.write(fd, b"".join(parts))  # pragma: no cover - not POSIX
+        return
+    views = [memoryview(p).cast("B") for p in parts]
+    views = [v for v in views if len(v)]
+    i = 0
+    while i < len(views):
+        batch = views[i:i + _IOV_MAX]
+        written = os.writev(fd, batch)
+        for v in batch:  # a short write: go on from the first byte not written
+            if written >= len(v):
+                written -= len(v)
+                i += 1
+            else:
+                views[i] = v[written:]
+                break
 
 
 def atomic_output(path: str | Path, write: Callable[[str], object]) -> Path:

@@ -22,7 +22,15 @@ import numpy as np
 
 from gsh_lab.models.axisymmetric import reduce_system
 from gsh_lab.models.base import Kernel
-from gsh_lab.models.element import SPRING, STRAIN_RATE, STRESS, Drive, ElementSystem, to_user
+from gsh_lab.models.element import (
+    SPRING,
+    STRAIN_RATE,
+    STRESS,
+    Drive,
+    ElementSystem,
+    diagonal_tensors,
+    to_user,
+)
 from gsh_lab.observables import VARIABLES
 from gsh_lab.protocol.schema import Condition, StageSpec
 from gsh_lab.scene.build import SamplePlan, Scene
@@ -533,13 +541,11 @@ def _collect(system, params, t_out, y_out, fast=None) -> dict[str, np.ndarray]:
     names = [n for n in rows[0] if not n.startswith("_")]
     data = {n: np.array([r[n] for r in rows]) for n in names}
     n = len(rows)
-    eye = np.eye(3)
-    strain = np.array([[r["eps_xx"], r["eps_yy"], r["eps_zz"]] for r in rows])
-    stress = np.array([[r["sigma_xx"], r["sigma_yy"], r["sigma_zz"]] for r in rows])
-    data["strain"] = strain[:, :, None] * eye
-    data["stress"] = stress[:, :, None] * eye
-    data["elastic_strain"] = np.array([r["_u"] for r in rows])[:, :, None] * eye
-    data["strain_rate"] = np.array([r["_v"] for r in rows])[:, :, None] * eye
+    data["strain"] = diagonal_tensors([[r["eps_xx"], r["eps_yy"], r["eps_zz"]] for r in rows])
+    data["stress"] = diagonal_tensors([[r["sigma_xx"], r["sigma_yy"], r["sigma_zz"]]
+                                       for r in rows])
+    data["elastic_strain"] = diagonal_tensors([r["_u"] for r in rows])
+    data["strain_rate"] = diagonal_tensors([r["_v"] for r in rows])
     assert data["strain"].shape == (n, 3, 3)
     return data
 

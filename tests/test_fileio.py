@@ -1,7 +1,11 @@
 """Atomic writes: complete or absent, never half-written, no temporary file left behind."""
 
+import os
+
+import numpy as np
 import pytest
 
+import gsh_lab.fileio as fileio
 from gsh_lab.fileio import atomic_output, atomic_write, save_figure
 
 
@@ -10,6 +14,31 @@ def test_text_bytes_and_buffers(tmp_path):
     assert atomic_write(tmp_path / "b.bin", b"xy").read_bytes() == b"xy"
     assert atomic_write(tmp_path / "c.bin", [b"x", memoryview(b"yz")]).read_bytes() == b"xyz"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "b.bin", "c.bin"]
+
+
+@pytest.mark.skipif(not hasattr(os, "writev"), reason="os.writev is POSIX")
+def test_many_buffers_and_short_writes(tmp_path, monkeypatch):
+    """More buffers than one writev takes, numpy arrays and empty parts among them, and a
+    system call that writes fewer bytes than asked (it may): every byte lands, in order."""
+    rng = np.random.default_rng(7)
+    parts = []
+    for i in range(3 * fileio._IOV_MAX + 5):
+        parts.append(rng.random(i % 7) if i % 3 else bytes(rng.integers(0, 256, i % 5,
+                                                                        dtype=np.uint8)))
+    want = b"".join(bytes(memoryview(p).cast("B")) for p in parts)
+    assert atomic_write(tmp_path / "a.bin", parts).read_bytes() == want
+    calls = []
+    real = os.writev
+
+    def short(fd, buffers):
+        calls.append(len(buffers))
+        first = bytes(memoryview(buffers[0]).cast("B"))
+        return real(fd, [first[:max(1, len(first) // 2)]])  # half of the first buffer
+
+    monkeypatch.setattr(os, "writev", short)
+    assert atomic_write(tmp_path / "b.bin", parts[:200]).read_bytes() == b"".join(
+        bytes(memoryview(p).cast("B")) for p in parts[:200])
+    assert len(calls) > 200  # it went on after every short write
 
 
 def test_an_interrupted_write_leaves_the_old_file_and_no_temporary(tmp_path):

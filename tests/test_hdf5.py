@@ -90,3 +90,19 @@ def test_interrupted_write_leaves_nothing(tmp_path, monkeypatch):
 def test_layout_text_is_the_documented_one():
     doc = (Path(__file__).resolve().parent.parent / "docs" / "hdf5-layout.md").read_text()
     assert LAYOUT.strip() in doc
+
+
+@pytest.mark.parametrize("name, fast", [("drained_triaxial", True), ("creep", False)])
+def test_principal_axes_tensors_have_positive_zero_off_diagonals(name, fast):
+    """In fixed principal axes (the axisymmetric fast path and the general element) the
+    four tensors are diagonal with +0.0 off the diagonal, bit for bit (no -0.0 from a
+    sign change): a sweep's packed file then stores their diagonals only."""
+    result = run_scene(build_scene(load_protocol(name)))
+    stage = result.samples[0].stages[0]
+    assert ("jacobian_exact" not in stage.stats) == fast  # only the general path has it
+    for key in ("strain", "stress", "elastic_strain", "strain_rate"):
+        t = stage.data[key]
+        assert t.ndim == 3 and t.shape[1:] == (3, 3)
+        off = t.reshape(len(t), 9)[:, [1, 2, 3, 5, 6, 7]]
+        assert not off.view(np.uint64).any(), key
+        assert np.count_nonzero(np.diagonal(t, axis1=1, axis2=2)) > 0, key

@@ -535,13 +535,21 @@ def test_packed_layout_is_column_wise(mixed):
         points = [len(f[f"runs/{r}/runs/dense/stages/00_shear/q"]) for r in ("0001", "0002")]
         q_ok = f["runs/0002/runs/dense/stages/00_shear/q"][()]
         units = f["runs/0002/runs/dense/stages/00_shear/q"].attrs["units"]
+        stress_ok = f["runs/0002/runs/dense/stages/00_shear/stress"][()]
     assert points == [7, 11]  # runs with different numbers of points: padded
+    assert stress_ok.shape == (11, 3, 3) and np.count_nonzero(stress_ok[:, 0, 1]) == 0
     with h5py.File(packed) as f:
         st = f["packed/runs/dense/stages/00_shear"]
         assert list(st["_present"][()]) == [0, 1, 1]
         assert list(st["n_points"][()]) == [0, *points]
         q = st["q"][()]
-        assert q.shape == (3, 11) and st["stress"].shape == (3, 11, 3, 3)
+        assert q.shape == (3, 11)
+        # tensors of fixed principal axes (off-diagonal all zero): their diagonals
+        stress = st["stress"]
+        assert stress.shape == (3, 11, 3) and stress.attrs["_packed"] == "diagonal"
+        assert np.array_equal(stress[2], np.diagonal(stress_ok, axis1=1, axis2=2))
+        assert np.isnan(stress[0]).all() and np.isnan(stress[1, points[0]:]).all()
+        assert "_packed" not in st["q"].attrs
         assert st["q"].attrs["units"] == units
         assert np.isnan(q[0]).all() and np.isnan(q[1, points[0]:]).all()
         assert not np.isnan(q[1, :points[0]]).any()
@@ -711,3 +719,176 @@ def test_packed_chunks_put_together_equal_the_runs(tmp_path):
             packed, alone = read_packed(p, i), read_tree(f[f"r{i}"])
             assert packed == alone == read_packed(f["q"], i), i
             assert type(packed.attrs["num"]) is type(alone.attrs["num"])
+
+
+def _tensor_tree(i: int):
+    """Run ``i``: tensors diagonal in some runs and not in others, off-diagonal -0.0 and
+    NaN (which must not be taken for zeros), a dataset int in some chunks, float in
+    others."""
+    from gsh_lab.sweep.tree import Node
+
+    n = Node()
+    st = n.create_group("s")
+    k = 2 + i
+    diag = np.zeros((k, 3, 3))
+    diag[:, [0, 1, 2], [0, 1, 2]] = np.arange(3.0 * k).reshape(k, 3) + i
+    t = diag.copy()
+    if i == 3:
+        t[:, 0, 1] = 0.25  # not diagonal
+    st.create_dataset("t", data=t).attrs["units"] = "Pa"
+    st.create_dataset("d", data=diag)  # diagonal in every run
+    odd = diag.copy()
+    if i == 2:
+        odd[1, 2, 0] = -0.0
+    if i == 5:
+        odd[0, 1, 2] = np.nan
+    st.create_dataset("z", data=odd)
+    st.create_dataset("k", data=np.arange(k) if i < 2 else np.arange(k) + 0.5)
+    return n
+
+
+@pytest.mark.parametrize("order", [([0, 1], [3, 5], [2, 4]), ([3, 5], [0, 1], [2, 4]),
+                                   ([2, 4], [0, 1])])
+def test_packed_tensors_of_fixed_axes_are_stored_as_diagonals(tmp_path, order):
+    """A (3, 3) dataset whose off-diagonal components are +0.0 in every run is stored as
+    its diagonals (a third of the bytes; attribute _packed = 'diagonal'), else in full
+    (chunks of diagonals put into the full array whichever comes first); every run
+    reads back bit for bit as recorded, -0.0 and NaN off the diagonal included. (A
+    column has one dtype: an int dataset comes back as float once a float one is in.)"""
+    from gsh_lab.sweep.run import RunOutcome, SweepPlan, chunk_entry, read_chunk_entry
+    from gsh_lab.sweep.tree import read_packed, write_chunks
+
+    trees = [_tensor_tree(i) for i in range(6)]
+    plan = SweepPlan(spec=None, values=[], token="t", layout="packed")
+    columns = []
+    for part in order:
+        outcomes = [RunOutcome(i, f"{i:04d}", "ok", "", [], tree=trees[i]) for i in part]
+        columns.append(read_chunk_entry(chunk_entry(plan, outcomes))["columns"])
+    runs = sorted(i for part in order for i in part)
+    with h5py.File(tmp_path / "d.h5", "w") as f:
+        write_chunks(f.create_group("p"), 6, columns)
+    with h5py.File(tmp_path / "d.h5") as f:
+        s = f["p/s"]
+        width = max(2 + i for i in runs)
+        assert s["d"].shape == (6, width, 3) and s["d"].attrs["_packed"] == "diagonal"
+        has_3 = 3 in runs
+        assert s["t"].shape == ((6, width, 3, 3) if has_3 else (6, width, 3))
+        assert ("_packed" in s["t"].attrs) is not has_3 and s["t"].attrs["units"] == "Pa"
+        assert s["z"].ndim == 4 if (2 in runs or 5 in runs) else s["z"].ndim == 3
+        assert s["k"].dtype == (np.float64 if set(runs) - {0, 1} else np.int64)
+        k = s["k"][()]  # int in runs 0 and 1: a float column once others are in
+        for i in runs:
+            assert np.isnan(k[i, 2 + i:]).all() and not np.isnan(k[i, :2 + i]).any()
+            got = read_packed(f["p"], i)
+            assert np.array_equal(got["s"]["k"].data, trees[i]["s"]["k"].data)
+            for name in ("t", "d", "z"):
+                a, b = got["s"][name].data, trees[i]["s"][name].data
+                assert a.shape == b.shape and a.dtype == b.dtype
+                assert np.array_equal(a.view(np.uint64), b.view(np.uint64)), (i, name)
+            assert "_packed" not in got["s"]["d"].attrs
+        missing = sorted(set(range(6)) - set(runs))
+        for i in missing:
+            assert s["_present"][i] == 0 and np.isnan(s["d"][i]).all()
+
+
+def _chunk_columns(trees, parts):
+    from gsh_lab.sweep.run import RunOutcome, SweepPlan, chunk_entry, read_chunk_entry
+
+    plan = SweepPlan(spec=None, values=[], token="t", layout="packed")
+    return [read_chunk_entry(chunk_entry(plan, [RunOutcome(i, f"{i:04d}", "ok", "", [],
+                                                           tree=trees[i]) for i in part]))
+            ["columns"] for part in parts]
+
+
+@pytest.mark.parametrize("make, parts, split, in_place", [
+    (_odd_tree, ([3, 5], [0, 1], [2, 4]), 1, True),  # constant -> per run, int -> mixed,
+    (_odd_tree, ([3, 5], [0, 1], [2, 4]), 2, True),  # an attribute some runs lack
+    (_odd_tree, ([0, 1], [2, 3], [4, 5]), 1, False),  # more points later: not in place
+    (_tensor_tree, ([3, 5], [0, 1], [2, 4]), 1, True),
+    (_tensor_tree, ([0, 1], [2, 4], [3, 5]), 2, False),  # diagonal, then full tensors
+    (_odd_tree, ([3, 4], [0, 1], [3, 5]), 2, False),  # run 3 twice
+])
+def test_packed_draft_then_completed_equals_written_at_once(tmp_path, make, parts, split,
+                                                            in_place):
+    """The sweep's draft: the columns of the first chunks synced into a group, the rest
+    added and synced into the same group (the new rows patched, objects whose form
+    changed replaced) give every run exactly as writing all chunks at once; when that
+    cannot be done in place (a dataset grew, or a run came twice) sync says so and
+    writes nothing, and a fresh group gets it right."""
+    from gsh_lab.sweep.tree import PackedColumns, read_packed, write_chunks
+
+    trees = [make(i) for i in range(6)]
+    columns = _chunk_columns(trees, parts)
+    runs = sorted({i for p in parts for i in p})
+    with h5py.File(tmp_path / "d.h5", "w") as f:
+        write_chunks(f.create_group("once"), 6, columns)
+        pc = PackedColumns(6)
+        for c in columns[:split]:
+            pc.add(c)
+        draft = f.create_group("draft")
+        assert pc.sync(draft) is True
+        for c in columns[split:]:
+            pc.add(c)
+        assert pc.runs == len(runs)
+        done = pc.sync(draft)
+        assert done is in_place
+        if not done:
+            pc.detach()
+            assert pc.sync(f.create_group("fresh")) is True
+        pc.release()
+    with h5py.File(tmp_path / "d.h5") as f:
+        got = f["draft"] if in_place else f["fresh"]
+        for i in runs:
+            assert read_packed(got, i) == read_packed(f["once"], i), i
+        for name in ("_present", "s/_present", "s/n_points"):
+            assert np.array_equal(got[name][()], f["once"][name][()]), name
+        for path in ("_attrs", "s/_attrs", "s/_attrs_present", "_attrs_present",
+                     "s/_data_present"):
+            assert (path in got) == (path in f["once"]), path
+            if path not in got:
+                continue
+            assert sorted(got[path]) == sorted(f["once"][path]), path
+            for name in f["once"][path]:
+                a, b = got[path][name], f["once"][path][name]
+                assert dict(a.attrs) == dict(b.attrs) and a.shape == b.shape, name
+                if a.dtype.kind in "biuf":
+                    assert np.array_equal(a[()], b[()], equal_nan=True), name
+                else:
+                    assert np.array_equal(np.asarray(a.asstr()[()]), np.asarray(b.asstr()[()])), name
+
+
+@pytest.mark.parametrize("which, share, want", [
+    ("reference", 0.3, [True, True]),  # drafted after run 0, completed in place
+    ("mixed", 0.3, [True, True]),  # after the invalid run 0: the datasets come later
+    ("mixed", 0.6, [True, False, True]),  # after run 1 (7 points): run 2 has 11, afresh
+])
+def test_packed_sweep_drafted_early_equals_written_at_the_end(which, share, want, request,
+                                                              tmp_path, monkeypatch):
+    """The packed file drafted once a share of the runs is in (DRAFT_AT) and completed at
+    the end -- in place, or in a fresh file when a dataset grew -- holds every run as the
+    sweep without a draft does; an interruption after the draft leaves no partial file."""
+    import gsh_lab.sweep.execute as ex
+    from gsh_lab.sweep.tree import PackedColumns
+
+    fixture = request.getfixturevalue(which)
+    sweep, plain = fixture[0], fixture[1]
+    calls = []
+    real = PackedColumns.sync
+
+    def spy(self, group):
+        calls.append(real(self, group))
+        return calls[-1]
+
+    monkeypatch.setattr(ex, "DRAFT_AT", share)
+    monkeypatch.setattr(PackedColumns, "sync", spy)
+    spec = load_sweep(sweep)
+    out = tmp_path / "drafted.h5"
+    run_sweep(spec, out, workers=1, layout="packed", chunk_size=1)
+    assert same_runs(plain, out) == spec.n_runs
+    assert calls == want
+    calls.clear()
+    out2 = tmp_path / "stopped.h5"
+    with pytest.raises(SweepInterrupted):
+        run_sweep(spec, out2, workers=1, layout="packed", chunk_size=1, stop_after=2)
+    assert calls == [True]
+    assert not out2.exists() and not (journal_dir(out2) / ".partial.h5").exists()

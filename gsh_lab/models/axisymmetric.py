@@ -49,7 +49,7 @@ import math
 import numpy as np
 
 from gsh_lab.models._axisymmetric_generated import build
-from gsh_lab.models.element import STRAIN_RATE, STRESS, ElementSystem
+from gsh_lab.models.element import STRAIN_RATE, STRESS, ElementSystem, diagonal_tensors
 
 #: relative asymmetry of the state above which the fast path is not used
 SYMMETRY_TOLERANCE = 1e-10
@@ -319,10 +319,9 @@ class AxisymmetricSystem:
                 "u_s": u_s,
                 "convexity_margin": 1.0 - u_s / (D * k.convexity),
             }
-        eye = np.eye(3)
 
         def diag(a, b):  # (n, 3, 3) with a on xx, yy and b on zz
-            return np.stack([a, a, b], axis=1)[:, :, None] * eye
+            return diagonal_tensors(np.stack([a, a, b], axis=1))
 
         out["strain"] = diag(e_r, e_a)
         out["stress"] = diag(sr, sa)

@@ -82,6 +82,18 @@ def to_user(strain_tension_positive):
     return 0.0 - np.asarray(strain_tension_positive)  # 0.0 - x: no negative zeros
 
 
+def diagonal_tensors(diagonals) -> np.ndarray:
+    """Principal values ``(n, 3)`` as tensors ``(n, 3, 3)`` in fixed principal axes, the
+    off-diagonal components +0.0 (``d[:, :, None] * eye`` would give -0.0 next to a
+    negative value; a sweep's packed file stores a tensor as its diagonal only if every
+    off-diagonal component is +0.0)."""
+    d = np.asarray(diagonals, dtype=float)
+    out = np.zeros((len(d), 3, 3))
+    i = np.arange(3)
+    out[:, i, i] = d
+    return out
+
+
 def _solve_small(J, F):
     """Solve a small ``J x = F`` (the held-stress rows: up to 3 in principal axes, 6 on the
     tensor element) by Gaussian elimination with pivoting (float or complex, no numpy)."""

@@ -11,8 +11,10 @@ Design (see ``docs/sweep.md``, "Resume" and "Layouts")
   (``OUT.journal/.partial.h5``) as ``/runs/<run_id>`` as it comes in; packed layout,
   one entry ``<first_run_id>+<n>.pkl`` per chunk holding the chunk's runs already as
   columns (:func:`~gsh_lab.sweep.run.chunk_entry_parts`), written by the local worker
-  that ran it (Dask: by the parent), mapped by the parent (no copy), and put together
-  under ``/packed`` in one pass at the end (:func:`~gsh_lab.sweep.tree.write_chunks`).
+  that ran it (Dask: by the parent), mapped by the parent and put together as it
+  comes in (:class:`~gsh_lab.sweep.tree.PackedColumns`: the datasets copied into the
+  sweep-wide arrays while the workers run), so that the end only creates the HDF5
+  objects under ``/packed``.
 * When every run is in, the summary table and the root attributes are written, the
   temporary file is renamed to ``OUT`` and the journal removed.
 * After an interruption (Ctrl-C, ``kill -9`` of the parent, a dead worker) the journal
@@ -66,7 +68,7 @@ from gsh_lab.sweep.run import (
     warm_up,
 )
 from gsh_lab.sweep.spec import SweepSpec, parse_value_quantity
-from gsh_lab.sweep.tree import ChunkColumns, Node, read_packed, read_tree, write_chunks
+from gsh_lab.sweep.tree import ChunkColumns, Node, PackedColumns, read_packed, read_tree
 
 SWEEP_FORMAT = "gsh-lab sweep"
 #: 2: the root attribute ``layout`` and the packed layout (version 1 files are per-run)
@@ -78,6 +80,9 @@ PACKED_FROM = 200
 MAX_CHUNK = 25
 #: the smallest default task (the last tasks of a large sweep)
 MIN_CHUNK = 4
+#: packed layout: the file is drafted once this share of the runs is in (the workers
+#: still busy with the last ones), so that the end only writes the last runs' rows
+DRAFT_AT = 0.85
 
 
 class SweepInterrupted(Exception):
@@ -227,10 +232,10 @@ def _journal_chunk(jdir: Path, plan: SweepPlan, chunk):
 
 
 def open_journal(plan: SweepPlan, output: Path, resume: bool, overwrite: bool,
-                 columns: list | None = None) -> dict:
+                 columns: PackedColumns | None = None) -> dict:
     """Prepare the journal; returns the runs already finished, ``{run_id: image}`` (per-run
     layout) or ``{run_id: RunOutcome}`` (packed; the journalled chunks' columns are
-    appended to ``columns``)."""
+    added to ``columns``)."""
     jdir = journal_dir(output)
     manifest = _manifest(plan)
     if jdir.exists() and not resume:
@@ -271,7 +276,7 @@ def open_journal(plan: SweepPlan, output: Path, resume: bool, overwrite: bool,
                 else:
                     done.update((o.run_id, o) for o in got[0])
                     if columns is not None:
-                        columns.append(got[1])
+                        columns.add(got[1])
     else:
         jdir.mkdir()
         _atomic_write(jdir / "manifest.json", json.dumps(manifest, sort_keys=True).encode())
@@ -526,7 +531,8 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
     if chunk_size is not None and chunk_size < 1:
         raise InputError(f"the chunk size must be at least 1, got {chunk_size}", "--chunk")
     plan = make_plan(spec, command, layout)
-    columns: list[ChunkColumns] = []  # packed: the chunks' columns, journalled or new
+    # packed: the chunks' columns, journalled or new, put together as they come in
+    columns = PackedColumns(spec.n_runs)
     done = open_journal(plan, output, resume, overwrite, columns)
     jdir = journal_dir(output)
     ids = [plan.run_id(i) for i in range(spec.n_runs)]
@@ -558,11 +564,13 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
         del done
         if bar:
             bar.failed = sum(e["status"] != OK for e in entries.values())
+        draft_at = max(1, math.ceil(DRAFT_AT * spec.n_runs))
+        packed = None
         for chunk in stream:
             t0 = time.perf_counter()
             outcomes, chunk_columns = _journal_chunk(jdir, plan, chunk)
             if chunk_columns is not None:
-                columns.append(chunk_columns)
+                columns.add(chunk_columns)
             for outcome in outcomes:
                 if plan.layout == PER_RUN:
                     _copy_run(runs, outcome.image, outcome.run_id)
@@ -572,6 +580,10 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
                     report.timing[k] = report.timing.get(k, 0.0) + v
                 if bar:
                     bar.update(outcome.status)
+            if plan.layout == PACKED and packed is None and draft_at <= len(entries) < spec.n_runs:
+                f = h5py.File(tmp, "w")  # the workers are started: none inherits it
+                packed = f.create_group("packed")
+                columns.sync(packed)
             report.timing["parent"] = report.timing.get("parent", 0.0) + (
                 time.perf_counter() - t0)
             if stop_after is not None and report.ran >= stop_after:
@@ -581,10 +593,14 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
             raise SweepInterrupted(f"{len(missing)} runs did not come back")
         t0 = time.perf_counter()
         if plan.layout == PACKED:
-            f = h5py.File(tmp, "w")
-            write_chunks(f.create_group("packed"), spec.n_runs, columns)
-            columns.clear()  # the journal's mappings go (Windows: before its removal)
-            chunk_columns = None
+            if packed is None or not columns.sync(packed):  # no draft, or not in place
+                if f is not None:
+                    f.close()
+                f = h5py.File(tmp, "w")
+                columns.detach()
+                columns.sync(f.create_group("packed"))
+            columns.release()  # the journal's mappings go (Windows: before its removal)
+            chunk_columns = packed = None
         for e in entries.values():
             report.counts[e["status"]] = report.counts.get(e["status"], 0) + 1
         _write_summary(f, plan, entries)

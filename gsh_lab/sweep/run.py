@@ -4,13 +4,13 @@ A worker gets a :class:`SweepPlan` once (a process pool's initializer, or a Dask
 scatter) and then chunks of run indices. Each run applies its values to the base
 protocol data (already parsed from YAML once), validates it with the protocol parser,
 builds the scene (with the parameter set the worker loaded once), runs every sample, and
-records the result with :func:`gsh_lab.result.hdf5.write_result_group` into an
-in-memory :class:`~gsh_lab.sweep.tree.Node` -- the run's HDF5 tree. For the per-run
-layout the worker also encodes that tree as an HDF5 file image (so the HDF5 encoding
-runs in parallel in the workers); for the packed layout the worker turns its chunk's
-trees into columns (:func:`~gsh_lab.sweep.tree.pack_chunk`: per group path, attribute
-and dataset, one array over the chunk's runs) and journals them
-(:func:`chunk_entry_parts`), so the parent only puts arrays together at the end.
+records the result with :func:`gsh_lab.result.hdf5.write_result_group`. Per-run layout:
+into an in-memory :class:`~gsh_lab.sweep.tree.Node` -- the run's HDF5 tree -- which the
+worker encodes as an HDF5 file image (so the HDF5 encoding runs in parallel in the
+workers). Packed layout: into the chunk's :class:`~gsh_lab.sweep.tree.ChunkRecorder`,
+which gives the chunk's runs as columns (per group path, attribute and dataset, one
+array over the chunk's runs), journalled by the worker (:func:`chunk_entry_parts`), so
+the parent only puts arrays together.
 
 A run that cannot be built (the protocol parser or the scene checks refuse the
 combination of values: e.g. a void ratio outside the elastic window at that stress)
@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from gsh_lab.errors import InputError
-from gsh_lab.sweep.tree import BlockRef, Node, RowBlock, encode_image, pack_chunk
+from gsh_lab.sweep.tree import ChunkRecorder, Node, encode_image, pack_chunk
 
 #: run status in the sweep's summary (``ok`` and ``breakdown`` as for ``gsh-lab run``)
 OK, BREAKDOWN, INVALID, ERROR = "ok", "breakdown", "invalid", "error"
@@ -153,12 +153,18 @@ def breakdown_reason(samples) -> str:
 
 
 def finish_run(plan: SweepPlan, index: int, status: str, reason: str, result, times,
-               timing: dict) -> RunOutcome:
+               timing: dict, recorder: ChunkRecorder | None = None) -> RunOutcome:
     """A run's outcome from its result (None if it could not be built or failed):
-    summary rows, its tree, and for the per-run layout its HDF5 image."""
+    summary rows, and its tree (for the per-run layout its HDF5 image); with
+    ``recorder`` (packed layout: the chunk's) the run is recorded there instead, column
+    by column, and the outcome holds no tree."""
     t2 = time.perf_counter()
     rows = summary_rows(plan.spec, result, times)
-    tree = record(plan, index, status, reason, result, rows)
+    tree = None
+    if recorder is not None:
+        record(plan, index, status, reason, result, rows, recorder.run(index))
+    else:
+        tree = record(plan, index, status, reason, result, rows)
     t3 = time.perf_counter()
     timing["record"] = t3 - t2
     outcome = RunOutcome(index, plan.run_id(index), status, reason, rows, tree=tree,
@@ -170,8 +176,9 @@ def finish_run(plan: SweepPlan, index: int, status: str, reason: str, result, ti
     return outcome
 
 
-def execute(plan: SweepPlan, index: int) -> RunOutcome:
-    """Run ``index`` of the plan; never raises for a bad combination or a breakdown."""
+def execute(plan: SweepPlan, index: int, recorder: ChunkRecorder | None = None) -> RunOutcome:
+    """Run ``index`` of the plan; never raises for a bad combination or a breakdown.
+    ``recorder``: see :func:`finish_run`."""
     from gsh_lab.lab import RunResult, run_sample
 
     timing = {}
@@ -195,7 +202,7 @@ def execute(plan: SweepPlan, index: int) -> RunOutcome:
     except Exception as exc:  # a safety net: one broken run must not stop the sweep
         status, reason = ERROR, f"{type(exc).__name__}: {exc}"
         result = None
-    return finish_run(plan, index, status, reason, result, times, timing)
+    return finish_run(plan, index, status, reason, result, times, timing, recorder)
 
 
 def execute_chunk(plan: SweepPlan, indices: list[int], journal=None):
@@ -207,10 +214,11 @@ def execute_chunk(plan: SweepPlan, indices: list[int], journal=None):
     entry there itself and returns only a :class:`Journalled` note (no array goes
     through the pipe to the parent), else the entry's bytes (Dask).
     """
-    outcomes = [execute(plan, i) for i in indices]
     if plan.layout == PER_RUN:
-        return outcomes
-    parts = chunk_entry_parts(plan, outcomes)
+        return [execute(plan, i) for i in indices]
+    recorder = ChunkRecorder()
+    outcomes = [execute(plan, i, recorder) for i in indices]
+    parts = chunk_entry_parts(plan, outcomes, recorder)
     if journal is None:
         return b"".join(parts)
     name = entry_name(plan, outcomes)
@@ -240,40 +248,34 @@ def atomic_write(path: Path, parts) -> None:
     write(path, parts)
 
 
-#: a packed journal entry (version 2) starts with these bytes
-ENTRY_MAGIC = b"gsh-lab sweep chunk 2\n"
+#: a packed journal entry (version 3) starts with these bytes
+ENTRY_MAGIC = b"gsh-lab sweep chunk 3\n"
 _ALIGN = 64  # out-of-band buffers start at multiples of this (aligned numpy views)
 _IN_BAND = 4096  # arrays smaller than this many bytes stay inside the pickle
 
 
-def chunk_entry_parts(plan: SweepPlan, outcomes: list[RunOutcome]) -> list:
+def chunk_entry_parts(plan: SweepPlan, outcomes: list[RunOutcome],
+                      recorder: ChunkRecorder | None = None) -> list:
     """A packed journal entry as a list of buffers to write one after the other: a
-    chunk's runs as columns (:func:`~gsh_lab.sweep.tree.pack_chunk`: per group path,
-    attribute and dataset, one array over the chunk's runs), the outcomes without their
-    trees (status, reason, summary rows, timings) and the plan's token, pickled with the
-    large arrays out of band (pickle protocol 5), so that :func:`read_chunk_entry` gives
+    chunk's runs as columns (per group path, attribute and dataset, one array over the
+    chunk's runs: ``recorder.columns()``, or :func:`~gsh_lab.sweep.tree.pack_chunk` of
+    the outcomes' trees), the outcomes without their trees (status, reason, summary
+    rows, timings) and the plan's token, pickled with the large arrays (the datasets'
+    blocks) out of band (pickle protocol 5), so that :func:`read_chunk_entry` gives
     arrays that are views of the entry's bytes, without a copy.
 
-    The datasets' blocks are not stacked in memory: their rows are written one after
-    the other (:class:`~gsh_lab.sweep.tree.RowBlock`), and the pickle holds a
-    :class:`~gsh_lab.sweep.tree.BlockRef` in their place.
-
     Layout: :data:`ENTRY_MAGIC`, a little-endian uint64 header (length of the pickle,
-    number of out-of-band buffers, number of blocks, then each buffer's and block's
-    offset and length from the start of the entry), the pickle, the buffers, the blocks
-    (each aligned to 64 bytes).
+    number of out-of-band buffers, then each buffer's offset and length from the start
+    of the entry), the pickle, the buffers (each aligned to 64 bytes).
     """
     import pickle
     import struct
 
     t0 = time.perf_counter()
-    columns = pack_chunk([o.tree for o in outcomes], [o.index for o in outcomes], lazy=True)
-    blocks = []  # the datasets' blocks, stored after the pickle
-    for gc in columns.groups.values():
-        for dc in gc.data.values():
-            if isinstance(dc.data, RowBlock):
-                blocks.append(dc.data)
-                dc.data = BlockRef(len(blocks) - 1, dc.data.shape, dc.data.dtype.str)
+    if recorder is not None:
+        columns = recorder.columns()
+    else:
+        columns = pack_chunk([o.tree for o in outcomes], [o.index for o in outcomes])
     light = [dataclasses.replace(o, tree=None, timing=dict(o.timing)) for o in outcomes]
     share = (time.perf_counter() - t0) / max(len(light), 1)
     for o in light:  # the packing's cost (not the pickling), spread over the chunk's runs
@@ -288,20 +290,17 @@ def chunk_entry_parts(plan: SweepPlan, outcomes: list[RunOutcome]) -> list:
 
     meta = pickle.dumps({"format": JOURNAL_FORMAT, "token": plan.token, "outcomes": light,
                          "columns": columns}, protocol=5, buffer_callback=out_of_band)
-    pieces = [[b] for b in buffers] + [b.buffers() for b in blocks]
-    sizes = [b.nbytes for b in buffers] + [b.nbytes for b in blocks]
-    head_len = len(ENTRY_MAGIC) + 8 * (3 + 2 * len(pieces))
+    head_len = len(ENTRY_MAGIC) + 8 * (2 + 2 * len(buffers))
     offset = head_len + len(meta)
     spans, parts = [], []
-    for piece, size in zip(pieces, sizes):
+    for buf in buffers:
         pad = -offset % _ALIGN
         parts.append(bytes(pad))
         offset += pad
-        spans += [offset, size]
-        parts.extend(piece)
-        offset += size
-    head = ENTRY_MAGIC + struct.pack(f"<{3 + len(spans)}Q", len(meta), len(buffers), len(blocks),
-                                     *spans)
+        spans += [offset, buf.nbytes]
+        parts.append(buf)
+        offset += buf.nbytes
+    head = ENTRY_MAGIC + struct.pack(f"<{2 + len(spans)}Q", len(meta), len(buffers), *spans)
     return [head, meta, *parts]
 
 
@@ -320,25 +319,18 @@ def read_chunk_entry(data) -> dict:
 
     view = memoryview(data)
     m = len(ENTRY_MAGIC)
-    if bytes(view[:m]) != ENTRY_MAGIC or len(view) < m + 24:
+    if bytes(view[:m]) != ENTRY_MAGIC or len(view) < m + 16:
         raise ValueError("not a gsh-lab sweep journal entry")
-    meta_len, n_buf, n_blocks = struct.unpack_from("<3Q", view, m)
-    n = n_buf + n_blocks
-    spans = struct.unpack_from(f"<{2 * n}Q", view, m + 24)
-    start = m + 24 + 16 * n
+    meta_len, n = struct.unpack_from("<2Q", view, m)
+    if len(view) < m + 16 + 16 * n:
+        raise ValueError("truncated journal entry")
+    spans = struct.unpack_from(f"<{2 * n}Q", view, m + 16)
+    start = m + 16 + 16 * n
     ends = [start + meta_len] + [spans[2 * i] + spans[2 * i + 1] for i in range(n)]
     if max(ends) != len(view):
         raise ValueError("truncated journal entry")
     pieces = [view[spans[2 * i]:spans[2 * i] + spans[2 * i + 1]] for i in range(n)]
-    entry = pickle.loads(view[start:start + meta_len], buffers=pieces[:n_buf])
-    blocks = pieces[n_buf:]
-    for gc in entry["columns"].groups.values():
-        for dc in gc.data.values():
-            if isinstance(dc.data, BlockRef):
-                ref = dc.data
-                dc.data = np.frombuffer(blocks[ref.index], dtype=np.dtype(ref.dtype)).reshape(
-                    ref.shape)
-    return entry
+    return pickle.loads(view[start:start + meta_len], buffers=pieces)
 
 
 def summary_rows(spec, result, times) -> list[dict]:
@@ -386,14 +378,17 @@ def _json(obj) -> str:
     return json.dumps(obj, sort_keys=True, default=str)
 
 
-def record(plan: SweepPlan, index: int, status: str, reason: str, result, rows) -> Node:
+def record(plan: SweepPlan, index: int, status: str, reason: str, result, rows,
+           node=None):
     """The run's tree: :func:`write_result_group`'s layout of a result file's root (if
     there is a result) plus the run's sweep attributes (``run_id``, ``run_index``,
-    ``sweep_status``, ``sweep_reason``, ``sweep_values``, ``summary``)."""
+    ``sweep_status``, ``sweep_reason``, ``sweep_values``, ``summary``); written into
+    ``node`` (a :class:`~gsh_lab.sweep.tree.Node` by default, or a chunk recorder's run),
+    which is returned."""
     from gsh_lab.result.hdf5 import write_result_group
 
     run_id = plan.run_id(index)
-    node = Node()
+    node = Node() if node is None else node
     if result is not None:
         write_result_group(node, result, command=[plan.command, f"(run {run_id})"])
     else:

@@ -10,13 +10,14 @@ parent stores it
 * **packed** (:func:`write_packed`): every run's tree column-wise under ``/packed``, one
   HDF5 object per tree position for all runs together (``docs/sweep.md``, "Packed
   layout"): an attribute becomes a 1-D column (runs), a dataset of ``N`` output points a
-  ``(runs, N_max, ...)`` array padded with NaN, with an ``n_points`` column. In two
-  steps: a worker packs its chunk of runs into columns (:func:`pack_chunk`, a
+  ``(runs, N_max, ...)`` array padded with NaN, with an ``n_points`` column (tensors of
+  fixed principal axes: their diagonals). In two steps: a worker records its chunk of
+  runs column-wise (:class:`ChunkRecorder`, or :func:`pack_chunk` for trees; a
   :class:`ChunkColumns`: per attribute a :class:`Column`, constant inside the chunk or
   one value per run; per dataset a ``(runs, width, ...)`` block), and the parent puts
-  the chunks together (:func:`write_chunks`: concatenates the arrays, and finds the
-  values that are constant over the whole sweep). ``write_packed(group, trees)`` is
-  both at once.
+  the chunks together (:class:`PackedColumns`: files them as they come in, and writes
+  or completes the HDF5 group; the values constant over the whole sweep are stored
+  once). ``write_packed(group, trees)`` is both at once.
 
 :func:`read_tree` and :func:`read_packed` read one run back into a :class:`Node`; the
 two give equal nodes for the same run (``tests/test_sweep.py`` checks it).
@@ -34,7 +35,10 @@ e.g. ``parameters``, ``runs/dense``, ``runs/dense/stages/00_shear``)::
     /packed/G/n_points            (R) int: the run's number of rows of G's datasets
                                   (only if G holds datasets; 0 where G is absent)
     /packed/G/<d>                 (R, N_max, ...) the dataset d of every run, rows past
-                                  the run's n_points NaN; attrs: d's attributes
+                                  the run's n_points NaN; attrs: d's attributes; a
+                                  (3, 3) tensor with off-diagonal +0.0 in every run:
+                                  (R, N_max, 3), its diagonals (attr _packed =
+                                  'diagonal')
     /packed/G/_data_present/<d>   (R) uint8, only if some runs having G lack d
 """
 
@@ -47,6 +51,8 @@ import numpy as np
 
 PRESENT, ATTRS, ATTRS_PRESENT, DATA_PRESENT, N_POINTS = (
     "_present", "_attrs", "_attrs_present", "_data_present", "n_points")
+#: attribute of a packed tensor dataset stored as its diagonals (value ``diagonal``)
+DIAGONAL = "_packed"
 #: a packed column whose values had no common type holds JSON text (attribute ``encoding``)
 MIXED = "json-tagged"
 
@@ -315,29 +321,6 @@ def _pack_column(values: list, have) -> Column:
     return Column(kind, have, False, col)
 
 
-def _pack_attrs(nodes: list, rows: list[int]) -> dict[str, Column]:
-    """``{attribute: Column}`` of the attribute dicts ``nodes`` (of the chunk rows
-    ``rows``)."""
-    first = nodes[0]
-    keys = first.keys()
-    have = np.asarray(rows, dtype=np.int64)  # one array for the columns (pickled once)
-    if all(a is first for a in nodes) or (
-            all(type(v) is str for v in first.values()) and all(a == first for a in nodes)):
-        # one dict, or equal dicts of text: every value constant
-        out = {}
-        for name, v in first.items():
-            kind = (_SCALAR_KINDS[type(v)],) if type(v) in _SCALAR_KINDS else _kind(v)
-            out[name] = Column(kind, have, True, v)
-        return out
-    if all(a.keys() == keys for a in nodes):  # the usual case: the same attributes
-        return {name: _pack_column([a[name] for a in nodes], have) for name in keys}
-    out = {}
-    for name in dict.fromkeys(k for a in nodes for k in a):
-        pairs = [(r, a[name]) for r, a in zip(rows, nodes) if name in a]
-        out[name] = _pack_column([v for _, v in pairs], [r for r, _ in pairs])
-    return out
-
-
 @dataclass
 class DataColumn:
     """One dataset of the runs of a chunk that have it: ``have`` (chunk rows), ``data``
@@ -347,53 +330,21 @@ class DataColumn:
     have: np.ndarray
     data: np.ndarray
     attrs: dict
+    #: ``data`` holds the diagonals ``(len(have), width, 3)`` of tensors ``(3, 3)`` whose
+    #: off-diagonal components are all zero (fixed principal axes)
+    diagonal: bool = False
 
 
-@dataclass
-class RowBlock:
-    """A dataset block ``(runs, width, ...)`` of ``dtype`` not yet stacked: ``rows`` are
-    the runs' arrays (``len <= width`` points each; the rest is padding: NaN for floats,
-    else 0)."""
-
-    rows: list
-    shape: tuple
-    dtype: np.dtype
-
-    def _fill(self):
-        return np.nan if self.dtype.kind == "f" else 0
-
-    def array(self) -> np.ndarray:
-        width = self.shape[1]
-        if all(len(r) == width for r in self.rows):
-            return np.stack(self.rows).astype(self.dtype, copy=False)
-        block = np.full(self.shape, self._fill(), dtype=self.dtype)
-        for j, r in enumerate(self.rows):
-            block[j, :len(r)] = r
-        return block
-
-    def buffers(self) -> list:
-        """The block's bytes (C order) as a list of buffers, without a copy of the rows."""
-        width, tail = self.shape[1], self.shape[2:]
-        out = []
-        for r in self.rows:
-            out.append(np.ascontiguousarray(r, dtype=self.dtype))
-            if len(r) < width:
-                out.append(np.full((width - len(r), *tail), self._fill(), dtype=self.dtype))
-        return out
-
-    @property
-    def nbytes(self) -> int:
-        return int(np.prod(self.shape, dtype=np.int64)) * self.dtype.itemsize
+#: the flat indices of a 3x3 tensor's off-diagonal components
+_OFF_DIAGONAL = np.array([1, 2, 3, 5, 6, 7])
 
 
-@dataclass
-class BlockRef:
-    """A placeholder for a :class:`RowBlock` in a journal entry's pickle: the block is
-    stored after it, as the entry's block number ``index``."""
-
-    index: int
-    shape: tuple
-    dtype: str
+def _is_diagonal(a: np.ndarray) -> bool:
+    """Whether every point ``(3, 3)`` of ``a`` has off-diagonal components that are all
+    +0.0 (compared bit for bit: a -0.0 or a NaN off the diagonal keeps the full tensor,
+    so that the packed file gives back exactly what the run recorded)."""
+    flat = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 9)
+    return not flat[:, _OFF_DIAGONAL].view(np.uint64).any()
 
 
 @dataclass
@@ -413,64 +364,197 @@ class ChunkColumns:
     """The packed columns of a chunk of runs: ``rows`` (the runs' rows of the sweep, one
     per chunk row) and ``groups`` ``{group path: GroupColumns}``. Built by the worker
     (:func:`pack_chunk`), journalled as a pickle, and put together by the parent
-    (:func:`write_chunks`)."""
+    (:class:`PackedColumns`)."""
 
     rows: np.ndarray
     groups: dict
 
 
-def _gather(trees: list[Node | None]) -> dict:
-    """Group positions: path -> [(row, Node)] over every run that has the group."""
-    out: dict[str, list] = {}
+class _RecordedDataset:
+    __slots__ = ("attrs",)
 
-    def walk(path, node, row):
-        out.setdefault(path, []).append((row, node))
-        for name, child in node.groups.items():
-            walk(f"{path}/{name}" if path else name, child, row)
+    def __init__(self, attrs: dict):
+        self.attrs = attrs
 
-    for row, tree in enumerate(trees):
-        if tree is not None:
-            walk("", tree, row)
+
+class _GroupRecord:
+    """One group path over a chunk's runs: per run having it, its chunk row and its
+    attribute dict; per dataset, ``[(row, array, attribute dict)]``."""
+
+    __slots__ = ("runs", "data")
+
+    def __init__(self):
+        self.runs: list = []  # [(row, attrs)]
+        self.data: dict = {}  # name -> [(row, array, attrs)]
+
+
+class RecordedGroup:
+    """A group of one run inside a :class:`ChunkRecorder`: the part of the h5py group
+    interface that :func:`gsh_lab.result.hdf5.write_result_group` uses (``attrs[...] =``,
+    ``create_group``, ``create_dataset``); ``attrs`` is a plain dict."""
+
+    __slots__ = ("_recorder", "_path", "_row", "attrs")
+
+    def __init__(self, recorder: ChunkRecorder, path: str, row: int):
+        self._recorder, self._path, self._row = recorder, path, row
+        runs = recorder._group(path).runs
+        if runs and runs[-1][0] == row:
+            raise ValueError(f"name already exists: {path!r}")
+        self.attrs: dict = {}
+        runs.append((row, self.attrs))
+
+    def create_group(self, name: str) -> RecordedGroup:
+        return RecordedGroup(self._recorder, f"{self._path}/{name}" if self._path else name,
+                             self._row)
+
+    def create_dataset(self, name: str, data) -> _RecordedDataset:
+        table = self._recorder._group(self._path).data
+        entries = table.get(name)
+        if entries is None:
+            entries = table[name] = []
+        elif entries[-1][0] == self._row:
+            raise ValueError(f"name already exists: {name!r}")
+        attrs: dict = {}
+        entries.append((self._row, np.asarray(data), attrs))
+        return _RecordedDataset(attrs)
+
+
+class ChunkRecorder:
+    """The runs of a chunk recorded group by group, for the packed layout.
+
+    ``recorder.run(sweep_row)`` gives the run's root group (:class:`RecordedGroup`), which
+    ``write_result_group`` writes into as into an h5py group; :meth:`columns` then gives
+    the chunk as :class:`ChunkColumns` (per group path, attribute and dataset, one array
+    over the chunk's runs). Every group path keeps its runs' attribute dicts and
+    datasets in one list: no tree is built and walked per run. :func:`pack_chunk`
+    records trees the same way.
+    """
+
+    def __init__(self):
+        self.rows: list[int] = []  # the chunk's sweep rows (chunk row j: rows[j])
+        self._groups: dict[str, _GroupRecord] = {}
+
+    def _group(self, path: str) -> _GroupRecord:
+        g = self._groups.get(path)
+        if g is None:
+            g = self._groups[path] = _GroupRecord()
+        return g
+
+    def run(self, sweep_row: int) -> RecordedGroup:
+        """The root group of the next run of the chunk (sweep row ``sweep_row``)."""
+        self.rows.append(int(sweep_row))
+        return RecordedGroup(self, "", len(self.rows) - 1)
+
+    def skip(self, sweep_row: int) -> None:
+        """A run of the chunk without a tree (nothing recorded)."""
+        self.rows.append(int(sweep_row))
+
+    def replay(self, tree: Node, into) -> None:
+        """Record the tree ``tree`` into the group ``into`` (a recorded run's group)."""
+        into.attrs.update(tree.attrs)
+        for name, ds in tree.datasets.items():
+            into.create_dataset(name, ds.data).attrs.update(ds.attrs)
+        for name, child in tree.groups.items():
+            self.replay(child, into.create_group(name))
+
+    def columns(self) -> ChunkColumns:
+        k = len(self.rows)
+        groups = {}
+        for path, g in self._groups.items():
+            rows = [r for r, _ in g.runs]
+            local = np.asarray(rows, dtype=np.int64)  # shared by the columns
+            attrs = _pack_attrs([a for _, a in g.runs], local)
+            n_points, data = None, {}
+            if g.data:
+                points = [-1] * k
+                last = None  # (rows, lengths) of the dataset checked last
+                for entries in g.data.values():
+                    here = [e[0] for e in entries]
+                    lengths = [len(e[1]) for e in entries]
+                    if last is not None and here == last[0] and lengths == last[1]:
+                        continue  # the usual case: the same runs and lengths
+                    for r, n in zip(here, lengths):
+                        if points[r] >= 0 and points[r] != n:
+                            raise ValueError(f"run {self.rows[r]}, {path}: datasets of "
+                                             f"different lengths {{{points[r]}, {n}}}")
+                        points[r] = n
+                    last = (here, lengths)
+                n_points = np.maximum(np.asarray(points, dtype=np.int64), 0)
+                width = int(n_points.max())
+                for name, entries in g.data.items():
+                    have = local if len(entries) == len(rows) else np.asarray(
+                        [e[0] for e in entries], dtype=np.int64)
+                    block, diagonal = _stack([e[1] for e in entries], width, f"{path}/{name}")
+                    data[name] = DataColumn(have, block,
+                                            _pack_attrs([e[2] for e in entries], have),
+                                            diagonal)
+            groups[path] = GroupColumns(local, attrs, n_points, data)
+        return ChunkColumns(np.asarray(self.rows, dtype=np.int64), groups)
+
+
+def _pack_attrs(dicts: list, have: np.ndarray) -> dict[str, Column]:
+    """``{attribute: Column}`` of the attribute dicts ``dicts`` (of the chunk rows
+    ``have``)."""
+    if not dicts:
+        return {}
+    first = dicts[0]
+    keys = first.keys()
+    if all(a is first for a in dicts) or (
+            all(type(v) is str for v in first.values()) and all(a == first for a in dicts)):
+        # one dict, or equal dicts of text: every value constant
+        out = {}
+        for name, v in first.items():
+            kind = (_SCALAR_KINDS[type(v)],) if type(v) in _SCALAR_KINDS else _kind(v)
+            out[name] = Column(kind, have, True, v)
+        return out
+    if all(a.keys() == keys for a in dicts):  # the usual case: the same attributes
+        return {name: _pack_column([a[name] for a in dicts], have) for name in keys}
+    out = {}
+    for name in dict.fromkeys(k for a in dicts for k in a):
+        pairs = [(r, a[name]) for r, a in zip(have.tolist(), dicts) if name in a]
+        out[name] = _pack_column([v for _, v in pairs], [r for r, _ in pairs])
     return out
 
 
-def pack_chunk(trees: list[Node | None], rows, lazy: bool = False) -> ChunkColumns:
+def _stack(arrays: list, width: int, where: str) -> tuple[np.ndarray, bool]:
+    """The runs' arrays of one dataset as one block ``(runs, width, ...)`` padded with NaN
+    (floats, else 0), and whether it holds the diagonals ``(runs, width, 3)`` of tensors
+    ``(3, 3)`` whose off-diagonal components are all +0.0 (fixed principal axes)."""
+    tail = arrays[0].shape[1:]
+    shapes = {a.shape for a in arrays}
+    if len({sh[1:] for sh in shapes}) > 1:
+        raise ValueError(f"{where}: runs differ in the shape of a point")
+    dtypes = {a.dtype for a in arrays}
+    one_dtype = len(dtypes) == 1
+    dtype = next(iter(dtypes)) if one_dtype else np.result_type(*dtypes)
+    if one_dtype and shapes == {(width, *tail)}:  # every run has every point
+        block = np.concatenate(arrays).reshape(len(arrays), width, *tail)
+        if tail == (3, 3) and dtype == np.float64 and _is_diagonal(block):
+            return np.ascontiguousarray(np.diagonal(block, axis1=2, axis2=3)), True
+        return block, False
+    diagonal = tail == (3, 3) and dtype == np.float64 and _is_diagonal(
+        arrays[0] if len(arrays) == 1 else np.concatenate(arrays))
+    if diagonal:  # a third of the bytes
+        arrays = [np.diagonal(a, axis1=1, axis2=2) for a in arrays]
+        tail = (3,)
+    block = np.full((len(arrays), width, *tail), np.nan if dtype.kind == "f" else 0,
+                    dtype=dtype)
+    for j, a in enumerate(arrays):
+        block[j, :len(a)] = a
+    return block, diagonal
+
+
+def pack_chunk(trees: list[Node | None], rows) -> ChunkColumns:
     """The trees of a chunk of runs (``trees[j]`` is the run of sweep row ``rows[j]``;
-    ``None``: no tree) as columns, one per tree position (:class:`ChunkColumns`).
-    ``lazy``: the datasets' blocks as :class:`RowBlock` s (the journal writes their rows
-    one after the other, never stacking them in memory)."""
-    k = len(trees)
-    groups = {}
-    for path, members in _gather(trees).items():
-        local = np.asarray([r for r, _ in members], dtype=np.int64)  # shared by the columns
-        attrs = _pack_attrs([node.attrs for _, node in members], local)
-        names = list(dict.fromkeys(name for _, node in members for name in node.datasets))
-        n_points, data = None, {}
-        if names:
-            n_points = np.zeros(k, dtype=np.int64)
-            for r, node in members:
-                lengths = {len(ds.data) for ds in node.datasets.values()}
-                if len(lengths) > 1:
-                    raise ValueError(f"run {rows[r]}, {path}: datasets of different "
-                                     f"lengths {lengths}")
-                n_points[r] = lengths.pop() if lengths else 0
-            width = int(n_points.max())
-            for name in names:
-                have = [(r, node.datasets[name]) for r, node in members
-                        if name in node.datasets]
-                tail = have[0][1].data.shape[1:]
-                if any(ds.data.shape[1:] != tail for _, ds in have):
-                    raise ValueError(f"{path}/{name}: runs differ in the shape of a point")
-                dtype = np.result_type(*{ds.data.dtype for _, ds in have})
-                block = RowBlock([ds.data for _, ds in have], (len(have), width, *tail), dtype)
-                if not lazy:
-                    block = block.array()
-                rows_here = local if len(have) == len(members) else np.asarray(
-                    [r for r, _ in have], dtype=np.int64)
-                data[name] = DataColumn(rows_here, block,
-                                        _pack_attrs([ds.attrs for _, ds in have], rows_here))
-        groups[path] = GroupColumns(local, attrs, n_points, data)
-    return ChunkColumns(np.asarray(rows, dtype=np.int64), groups)
+    ``None``: no tree) as columns, one per tree position (:class:`ChunkColumns`), as a
+    :class:`ChunkRecorder` records them."""
+    rec = ChunkRecorder()
+    for row, tree in zip(rows, trees):
+        if tree is None:
+            rec.skip(row)
+        else:
+            rec.replay(tree, rec.run(row))
+    return rec.columns()
 
 
 def write_packed(group, trees: list[Node]) -> None:
@@ -487,94 +571,134 @@ def _cells(col: Column) -> list:
     return col.value
 
 
-def _write_column(group, name: str, parts: list, n: int, members: int) -> None:
-    """A column of ``n`` rows from ``parts``, ``[(the chunk's sweep rows, Column)]`` over
-    the chunks that have the attribute; ``members``: the number of runs that have the
-    group. A value that is the same for every run having the group is stored once (a
-    dataset of the value's shape, attribute ``constant`` = 1)."""
+def _column_form(parts: list, members: int) -> tuple:
+    """How a column of ``parts`` ``[(sweep positions, Column)]`` is stored: ``('const',
+    kind, value)`` (every run having the group has the same value), ``('typed', kind)``
+    (one value per run, of one type) or ``('mixed',)`` (JSON text with the type)."""
+    kinds = {c.kind for _, c in parts}
+    if len(kinds) != 1 or None in kinds:
+        return ("mixed",)
+    (kind,) = kinds
+    first = parts[0][1].value
+    if sum(len(c.have) for _, c in parts) == members and all(
+            c.const and (c.value is first or _same_value(c.value, first)) for _, c in parts):
+        return ("const", kind, first)
+    return ("typed", kind)
+
+
+def _same_form(a: tuple, b: tuple) -> bool:
+    return a[:2] == b[:2] and (a[0] != "const" or _same_value(a[2], b[2]))
+
+
+def _column_cells(form: tuple, parts: list, n: int) -> np.ndarray:
+    """The ``n`` rows of a typed or mixed column, from ``parts`` (rows not in them: the
+    fill value)."""
+    if form[0] == "mixed":
+        col = np.full(n, "", dtype=object)
+        every = np.arange(n)
+        for at, c in parts:
+            for r, v in zip(every[at], _cells(c)):
+                col[r] = _tagged(v)
+        return col
+    kind = form[1]
+    if kind[0] == "s":
+        col = np.full(n, "", dtype=object)
+    elif kind[0] == "a":
+        shape, dtype = kind[1], np.dtype(kind[2])
+        col = np.zeros((n, *shape), dtype=dtype)
+        if dtype.kind == "f":
+            col.fill(np.nan)
+    else:
+        col = np.full(n, _FILL[kind[0]], dtype=_DTYPE[kind[0]])
+    for at, c in parts:
+        _put(col, at, c, kind)
+    return col
+
+
+def _put(col: np.ndarray, at, c: Column, kind: tuple) -> None:
+    if c.const or kind[0] != "s":
+        col[at] = c.value
+    else:
+        sub = np.empty(len(c.have), dtype=object)
+        sub[:] = c.value
+        col[at] = sub
+
+
+def _create_column(group, name: str, form: tuple, parts: list, n: int):
+    """Create the column ``name`` in ``group`` in the ``form`` (:func:`_column_form`). A
+    value the same for every run having the group is stored once (a dataset of the
+    value's shape, attribute ``constant`` = 1)."""
     import h5py
 
-    kinds = {c.kind for _, c in parts}
-    total = sum(len(c.have) for _, c in parts)
-    if len(kinds) == 1 and None not in kinds:
-        (kind,) = kinds
-        first = parts[0][1].value
-        if total == members and all(c.const and (c.value is first or _same_value(c.value, first))
-                                    for _, c in parts):
-            ds = (group.create_dataset(name, data=first, dtype=h5py.string_dtype())
-                  if kind[0] == "s" else group.create_dataset(name, data=first))
-            ds.attrs["constant"] = np.uint8(1)
-            return
-        if kind[0] == "s":
-            col = np.full(n, "", dtype=object)
-        elif kind[0] == "a":
-            shape, dtype = kind[1], np.dtype(kind[2])
-            col = np.zeros((n, *shape), dtype=dtype)
-            if dtype.kind == "f":
-                col.fill(np.nan)
-        else:
-            col = np.full(n, _FILL[kind[0]], dtype=_DTYPE[kind[0]])
-        for rows, c in parts:
-            at = _at(rows, c.have)
-            if c.const or kind[0] != "s":
-                col[at] = c.value
-            else:
-                sub = np.empty(len(c.have), dtype=object)
-                sub[:] = c.value
-                col[at] = sub
-        if kind[0] == "s":
-            group.create_dataset(name, data=col, dtype=h5py.string_dtype())
-        else:
-            group.create_dataset(name, data=col)
-        return
-    col = np.full(n, "", dtype=object)
-    every = np.arange(n)
-    for rows, c in parts:
-        for r, v in zip(every[_at(rows, c.have)], _cells(c)):
-            col[r] = _tagged(v)
-    ds = group.create_dataset(name, data=col, dtype=h5py.string_dtype())
-    ds.attrs["encoding"] = MIXED
+    if form[0] == "const":
+        kind, first = form[1], form[2]
+        ds = (group.create_dataset(name, data=first, dtype=h5py.string_dtype())
+              if kind[0] == "s" else group.create_dataset(name, data=first))
+        ds.attrs["constant"] = np.uint8(1)
+        return ds
+    col = _column_cells(form, parts, n)
+    if form[0] == "mixed" or form[1][0] == "s":
+        ds = group.create_dataset(name, data=col, dtype=h5py.string_dtype())
+        if form[0] == "mixed":
+            ds.attrs["encoding"] = MIXED
+        return ds
+    return group.create_dataset(name, data=col)
 
 
-def _mask(n: int, rows: list) -> np.ndarray:
+def _patch_column(ds, form: tuple, parts: list) -> None:
+    """Write the rows of ``parts`` into the typed or mixed column ``ds`` (in place): one
+    selection per run of consecutive parts."""
+    for at, group in _runs_of(parts):
+        if isinstance(at, slice):
+            k = at.stop - at.start
+            local = [(_local(p[0], at.start), p[1]) for p in group]
+        else:
+            k = len(at)
+            local = [(np.arange(k), group[0][1])]
+        ds[at] = _column_cells(form, local, k)
+
+
+def _write_column(group, name: str, parts: list, n: int, members: int) -> None:
+    """A column of ``n`` rows from ``parts``, ``[(sweep positions, Column)]`` over the
+    chunks that have the attribute (positions: a slice or an index array, one per row of
+    the column's ``have``); ``members``: the number of runs that have the group."""
+    _create_column(group, name, _column_form(parts, members), parts, n)
+
+
+def _mask(n: int, positions: list) -> np.ndarray:
     mask = np.zeros(n, dtype=np.uint8)
-    for r in rows:
-        mask[r] = 1
+    for at in positions:
+        mask[at] = 1
     return mask
 
 
-_AT: dict = {}  # write_chunks: (id(rows), id(local)) -> rows[local] (the arrays are shared)
-
-
-def _at(rows: np.ndarray, local: np.ndarray):
-    """``rows[local]``: a slice if the rows are consecutive (cheaper to assign); memoised
-    while :func:`write_chunks` runs (the columns of a group share their row arrays)."""
-    key = (id(rows), id(local))
-    found = _AT.get(key)
-    if found is not None and found[0] is rows and found[1] is local:
-        return found[2]
+def _positions(rows: np.ndarray, local: np.ndarray, memo: dict):
+    """``rows[local]``: the sweep rows of a column's chunk rows; a slice if they are
+    consecutive (cheaper to assign). ``memo`` (one per chunk): the columns of a group
+    share their ``have`` arrays."""
+    found = memo.get(id(local))
+    if found is not None and found[0] is local:
+        return found[1]
     picked = rows[local]
     out = picked
     if len(picked) and picked[-1] - picked[0] == len(picked) - 1 and \
             bool((picked[1:] > picked[:-1]).all()):
         out = slice(int(picked[0]), int(picked[-1]) + 1)
-    _AT[key] = (rows, local, out)
+    memo[id(local)] = (local, out)
     return out
 
 
-def _write_attr_columns(g, parts: list, n: int, members: int) -> None:
-    """``parts``: ``[(sweep rows of the chunk, {name: Column})]``."""
-    names = list(dict.fromkeys(name for _, cols in parts for name in cols))
-    if not names:
+def _write_attr_columns(g, columns: dict, n: int, members: int) -> None:
+    """``columns``: ``{name: [(sweep positions, Column)]}``."""
+    if not columns:
         return
     cols_group = g.create_group(ATTRS)
-    for name in names:
-        have = [(rows, c) for rows, cols in parts if (c := cols.get(name)) is not None]
+    for name, have in columns.items():
         _write_column(cols_group, name, have, n, members)
         total = sum(len(c.have) for _, c in have)
         if total < members:
             g.require_group(ATTRS_PRESENT).create_dataset(
-                name, data=_mask(n, [_at(rows, c.have) for rows, c in have]))
+                name, data=_mask(n, [at for at, _ in have]))
 
 
 def _uniform_ds_attrs(dcs: list):
@@ -600,7 +724,7 @@ def _subset(col, keep: np.ndarray):
     if isinstance(col, DataColumn):
         return DataColumn(col.have[sel], col.data[sel],
                           {k: c for k, a in col.attrs.items()
-                           if (c := _subset(a, keep)) is not None})
+                           if (c := _subset(a, keep)) is not None}, col.diagonal)
     if col.const:
         value = col.value
     elif isinstance(col.value, np.ndarray):
@@ -639,67 +763,349 @@ def _distinct(chunks: list[ChunkColumns]) -> list[ChunkColumns]:
     return out[::-1]
 
 
+def _expand_diagonal(block: np.ndarray, points) -> np.ndarray:
+    """Diagonals ``(k, width, 3)`` as the tensors ``(k, width, 3, 3)``: off-diagonal 0 in a
+    row's first ``points[j]`` points, NaN (the padding) after."""
+    k, width = block.shape[:2]
+    full = np.full((k, width, 3, 3), np.nan, dtype=block.dtype)
+    full[np.arange(width)[None, :] < np.asarray(points)[:, None]] = 0.0
+    i = np.arange(3)
+    full[:, :, i, i] = block
+    return full
+
+
+class _AttrAcc:
+    """One attribute column of one group path over the sweep: the chunks' :class:`Column`
+    s with their sweep positions (``dirty``: those not yet in the file)."""
+
+    __slots__ = ("parts", "dirty", "total")
+
+    def __init__(self):
+        self.parts: list = []
+        self.dirty: list = []
+        self.total = 0
+
+    def add(self, at, col: Column) -> None:
+        self.parts.append((at, col))
+        self.dirty.append((at, col))
+        self.total += len(col.have)
+
+
+def _runs_of(parts: list) -> list:
+    """``parts`` (``[(sweep positions, item, ...)]``) in groups to write one HDF5
+    selection each: consecutive slices merged, ``[(slice or index array, [parts])]``."""
+    slices = sorted((p for p in parts if isinstance(p[0], slice)), key=lambda p: p[0].start)
+    out: list = []
+    for p in slices:
+        if out and isinstance(out[-1][0], slice) and out[-1][0].stop == p[0].start:
+            out[-1] = (slice(out[-1][0].start, p[0].stop), out[-1][1] + [p])
+        else:
+            out.append((p[0], [p]))
+    out.extend((p[0], [p]) for p in parts if not isinstance(p[0], slice))
+    return out
+
+
+def _local(at, base: int):
+    """Sweep positions ``at`` relative to the row ``base``."""
+    if isinstance(at, slice):
+        return slice(at.start - base, at.stop - base)
+    return at - base
+
+
+class _DataAcc:
+    """One dataset of one group path over the sweep, as the chunks come in: the chunks'
+    :class:`DataColumn` s (blocks ``(k, width, ...)``, diagonals ``(k, width, 3)`` of
+    tensors in fixed axes) with their sweep positions and points, the storage they add up
+    to (the widest block, the common dtype, diagonal while every block is), and
+    ``dirty``: the parts not yet in the file."""
+
+    def __init__(self, n: int, where: str):
+        self.n, self.where = n, where
+        self.tail: tuple | None = None  # a point's shape as the tree has it
+        self.width = 0
+        self.dtype = None
+        self.diagonal = True
+        self.parts: list = []  # [(sweep positions, DataColumn, the chunk's rows, points)]
+        self.dirty: list = []
+
+    def add(self, at, dc: DataColumn, points: np.ndarray, rows: np.ndarray) -> None:
+        diagonal = getattr(dc, "diagonal", False)
+        tail = (3, 3) if diagonal else dc.data.shape[2:]
+        if self.tail is None:
+            self.tail, self.dtype = tail, dc.data.dtype
+        elif tail != self.tail:
+            raise ValueError(f"{self.where}: runs differ in the shape of a point")
+        else:
+            self.dtype = np.result_type(self.dtype, dc.data.dtype)
+        self.width = max(self.width, dc.data.shape[1])
+        self.diagonal = self.diagonal and diagonal
+        part = (at, dc, rows, points)
+        self.parts.append(part)
+        self.dirty.append(part)
+
+    def shape(self, width: int) -> tuple:
+        return (self.n, max(width, self.width), *((3,) if self.diagonal else self.tail))
+
+    def block(self, parts: list, start: int, stop: int, width: int) -> np.ndarray:
+        """Rows ``start:stop`` of the stored array from ``parts`` (the rest padding: NaN
+        for floats, else 0)."""
+        shape = self.shape(width)
+        fill = np.nan if np.dtype(self.dtype).kind == "f" else 0
+        out = np.full((stop - start, *shape[1:]), fill, dtype=self.dtype)
+        for at, dc, _, points in parts:
+            b = dc.data
+            if getattr(dc, "diagonal", False) and not self.diagonal:
+                b = _expand_diagonal(b, points)
+            if out.dtype.kind == "f" and b.dtype.kind != "f":  # padding: 0 -> NaN
+                b = b.astype(out.dtype)
+                b[np.arange(b.shape[1])[None, :] >= points[:, None]] = np.nan
+            out[_local(at, start), :b.shape[1]] = b
+        return out
+
+    def attrs(self):
+        """The dataset's attributes if every run has the same, else None."""
+        return _uniform_ds_attrs([dc for _, dc, _, _ in self.parts])
+
+    @property
+    def total(self) -> int:
+        return sum(len(dc.have) for _, dc, _, _ in self.parts)
+
+
+class _GroupAcc:
+    """One group path over the sweep, as the chunks come in."""
+
+    def __init__(self, n: int):
+        self.present = np.zeros(n, dtype=np.uint8)
+        self.attrs: dict = {}  # name -> _AttrAcc
+        self.n_points: np.ndarray | None = None
+        self.data: dict = {}  # name -> _DataAcc
+
+
+class PackedColumns:
+    """The packed columns of ``n`` runs (``/packed``), put together as the chunks come in.
+
+    :meth:`add` takes a chunk (:func:`pack_chunk`): its dataset blocks are copied into
+    sweep-wide arrays, its attribute columns filed. :meth:`sync` brings an HDF5 group in
+    line with what has been added: the first call creates the objects; a later call on
+    the same group writes only the rows added since, and replaces a small object whose
+    form changed (an attribute that stopped being constant; HDF5 does not reclaim the
+    few bytes of the old one). A sweep's parent adds the chunks while the workers run,
+    syncs a draft of the file once most runs are in (the workers still busy with the
+    last ones) and again at the end, which then only writes the last runs' rows.
+
+    A sweep row in several chunks holds the same run, journalled twice: the last chunk
+    that has it wins (the distinct chunks are put together afresh, and only a fresh
+    group can be synced).
+    """
+
+    def __init__(self, n: int):
+        self.n = n
+        self._seen = np.zeros(n, dtype=bool)
+        self._chunks: list[ChunkColumns] = []
+        self._repeated = False
+        self._groups: dict[str, _GroupAcc] = {}
+        self._synced = None  # the h5py group synced last, and its objects' forms
+        self._forms: dict = {}
+
+    def __len__(self) -> int:
+        return len(self._chunks)
+
+    @property
+    def runs(self) -> int:
+        """The number of distinct runs added."""
+        return int(self._seen.sum())
+
+    def add(self, chunk: ChunkColumns) -> None:
+        self._chunks.append(chunk)
+        if self._seen[chunk.rows].any():
+            self._repeated = True
+        self._seen[chunk.rows] = True
+        if not self._repeated:
+            self._add(chunk)
+
+    def _add(self, chunk: ChunkColumns) -> None:
+        rows, n = chunk.rows, self.n
+        for path, gc in chunk.groups.items():
+            acc = self._groups.get(path)
+            if acc is None:
+                acc = self._groups[path] = _GroupAcc(n)
+            memo: dict = {}
+            acc.present[rows[gc.present]] = 1
+            for name, col in gc.attrs.items():
+                a = acc.attrs.get(name)
+                if a is None:
+                    a = acc.attrs[name] = _AttrAcc()
+                a.add(_positions(rows, col.have, memo), col)
+            if gc.n_points is None:
+                continue
+            if acc.n_points is None:
+                acc.n_points = np.zeros(n, dtype=np.int64)
+            acc.n_points[rows[gc.present]] = gc.n_points[gc.present]
+            for name, dc in gc.data.items():
+                d = acc.data.get(name)
+                if d is None:
+                    d = acc.data[name] = _DataAcc(n, f"{path}/{name}")
+                d.add(_positions(rows, dc.have, memo), dc, gc.n_points[dc.have], rows)
+
+    def _fresh_groups(self) -> dict:
+        if not self._repeated:
+            return self._groups
+        fresh = PackedColumns(self.n)
+        for chunk in _distinct(self._chunks):
+            fresh._add(chunk)
+        return fresh._groups
+
+    def sync(self, group) -> bool:
+        """Bring ``group`` (an empty h5py group, or the one synced last) in line with the
+        columns added so far. Returns False, writing nothing, if that cannot be done in
+        place: a dataset of the group synced before changed shape, dtype or attributes,
+        or a run came twice (then sync a fresh group)."""
+        again = self._synced is not None and group == self._synced
+        if again and (self._repeated or not self._in_place()):
+            return False
+        if not again:
+            self._forms = {}
+        groups = self._fresh_groups()
+        for path, acc in groups.items():
+            g = group.require_group(path) if path else group
+            _put_mask(g, PRESENT, acc.present)
+            members = int(acc.present.sum())
+            self._sync_attrs(g, path, acc.attrs, members)
+            if acc.n_points is None:
+                continue
+            _put_mask(g, N_POINTS, acc.n_points)
+            width = int(acc.n_points.max())
+            for name, d in acc.data.items():
+                self._sync_data(g, path, name, d, width, members)
+        for acc in groups.values():
+            for a in acc.attrs.values():
+                a.dirty = []
+            for d in acc.data.values():
+                d.dirty = []
+        self._synced = group
+        return True
+
+    def _in_place(self) -> bool:
+        """Whether every dataset written by the last sync keeps its shape, dtype and
+        attributes (else the group is written afresh)."""
+        for path, acc in self._groups.items():
+            width = int(acc.n_points.max()) if acc.n_points is not None else 0
+            for name, d in acc.data.items():
+                form = self._forms.get((path, name))
+                if form is not None and not _same_data_form(form, _data_form(d, width)):
+                    return False
+        return True
+
+    def _sync_attrs(self, g, path: str, attrs: dict, members: int) -> None:
+        if not attrs:
+            return
+        cols = g.require_group(ATTRS)
+        for name, a in attrs.items():
+            key = (path, ATTRS, name)
+            form = _column_form(a.parts, members)
+            old = self._forms.get(key)
+            if old is not None and _same_form(old, form):
+                if form[0] != "const":
+                    _patch_column(cols[name], form, a.dirty)
+            else:
+                if old is not None:
+                    del cols[name]
+                _create_column(cols, name, form, a.parts, self.n)
+                self._forms[key] = form
+            if a.total < members:
+                _put_mask(g.require_group(ATTRS_PRESENT), name,
+                          _mask(self.n, [at for at, _ in a.parts]))
+            elif ATTRS_PRESENT in g and name in g[ATTRS_PRESENT]:
+                del g[ATTRS_PRESENT][name]
+
+    def _sync_data(self, g, path: str, name: str, d: _DataAcc, width: int,
+                   members: int) -> None:
+        key = (path, name)
+        if key in self._forms:  # the same form (checked by _in_place): the new rows
+            ds = g[name]
+            for at, parts in _runs_of(d.dirty):
+                if isinstance(at, slice):
+                    ds[at] = d.block(parts, at.start, at.stop, width)
+                else:
+                    rows = d.block([(np.arange(len(at)), *p[1:]) for p in parts], 0,
+                                   len(at), width)
+                    ds[at] = rows
+        else:
+            ds = g.create_dataset(name, data=d.block(d.parts, 0, self.n, width))
+            attrs = d.attrs()
+            if d.diagonal:
+                ds.attrs[DIAGONAL] = "diagonal"
+            if attrs is not None:
+                for k, v in attrs.items():
+                    ds.attrs[k] = v
+            else:  # never the case for write_result_group's datasets; kept exact anyway
+                extra = f"_dataset_attrs/{name}"
+                if extra in g:
+                    del g[extra]
+                _write_attr_columns(g.require_group(extra),
+                                    _by_name([(rows, dc.attrs) for _, dc, rows, _ in d.parts]),
+                                    self.n, d.total)
+            self._forms[key] = _data_form(d, width)
+        if d.total < members:
+            _put_mask(g.require_group(DATA_PRESENT), name,
+                      _mask(self.n, [p[0] for p in d.parts]))
+        elif DATA_PRESENT in g and name in g[DATA_PRESENT]:
+            del g[DATA_PRESENT][name]
+
+    def detach(self) -> None:
+        """Forget the group synced last (the next :meth:`sync` writes a fresh group)."""
+        self._synced, self._forms = None, {}
+
+    def write(self, group) -> None:
+        """Create the packed group's HDF5 objects in the empty ``group``; the columns are
+        released."""
+        self.detach()
+        self.sync(group)
+        self.release()
+
+    def release(self) -> None:
+        """Let the chunks go (their arrays map the journal's files)."""
+        self._chunks, self._groups, self._synced, self._forms = [], {}, None, {}
+
+
+def _data_form(d: _DataAcc, width: int) -> tuple:
+    return (d.shape(width), np.dtype(d.dtype).str, d.diagonal, d.attrs())
+
+
+def _same_data_form(a: tuple, b: tuple) -> bool:
+    if a[:3] != b[:3] or (a[3] is None) != (b[3] is None):
+        return False
+    return a[3] is None or _same_attrs(a[3], b[3])
+
+
+def _put_mask(g, name: str, values: np.ndarray) -> None:
+    """A small (n,) dataset, created or overwritten in place."""
+    if name in g:
+        g[name][...] = values
+    else:
+        g.create_dataset(name, data=values)
+
+
+def _by_name(parts: list) -> dict:
+    """``[(the chunk's sweep rows, {name: Column})]`` as ``{name: [(sweep positions,
+    Column)]}``."""
+    out: dict = {}
+    for rows, cols in parts:
+        memo: dict = {}
+        for name, c in cols.items():
+            out.setdefault(name, []).append((_positions(rows, c.have, memo), c))
+    return out
+
+
 def write_chunks(group, n: int, chunks: list[ChunkColumns]) -> None:
     """Write the packed columns of ``n`` runs into ``group``: the chunks
     (:func:`pack_chunk`) cover every run's row (a row in several chunks holds the same
-    run: its last chunk wins)."""
-    chunks = _distinct(chunks)
-    _AT.clear()
-    try:
-        _write_chunks(group, n, chunks)
-    finally:
-        _AT.clear()
-
-
-def _write_chunks(group, n: int, chunks: list[ChunkColumns]) -> None:
-    paths = list(dict.fromkeys(p for ch in chunks for p in ch.groups))
-    for path in paths:
-        g = group.require_group(path) if path else group
-        here = [(ch.rows, ch.groups[path]) for ch in chunks if path in ch.groups]
-        present = np.zeros(n, dtype=np.uint8)
-        for rows, gc in here:
-            present[rows[gc.present]] = 1
-        g.create_dataset(PRESENT, data=present)
-        members = int(present.sum())
-        _write_attr_columns(g, [(rows, gc.attrs) for rows, gc in here], n, members)
-        names = list(dict.fromkeys(name for _, gc in here for name in gc.data))
-        if not names:
-            continue
-        n_points = np.zeros(n, dtype=np.int64)
-        for rows, gc in here:
-            if gc.n_points is not None:
-                n_points[rows[gc.present]] = gc.n_points[gc.present]
-        g.create_dataset(N_POINTS, data=n_points)
-        width = int(n_points.max())
-        for name in names:
-            have = [(_at(rows, dc.have), dc) for rows, gc in here
-                    if (dc := gc.data.get(name)) is not None]
-            total = sum(len(dc.have) for _, dc in have)
-            tail = have[0][1].data.shape[2:]
-            if any(dc.data.shape[2:] != tail for _, dc in have):
-                raise ValueError(f"{path}/{name}: runs differ in the shape of a point")
-            dtype = np.result_type(*{dc.data.dtype for _, dc in have})
-            if total == n and all(dc.data.shape[1] == width for _, dc in have):
-                col = np.empty((n, width, *tail), dtype=dtype)  # every cell is written
-            else:
-                col = np.zeros((n, width, *tail), dtype=dtype)
-                if dtype.kind == "f":
-                    col.fill(np.nan)
-            for rows, dc in have:
-                col[rows, :dc.data.shape[1]] = dc.data
-            d = g.create_dataset(name, data=col)
-            attrs = _uniform_ds_attrs([dc for _, dc in have])
-            if attrs is not None:
-                for k, v in attrs.items():
-                    d.attrs[k] = v
-            else:  # never the case for write_result_group's datasets; kept exact anyway
-                _write_attr_columns(g.require_group(f"_dataset_attrs/{name}"),
-                                    [(rows, gc.data[name].attrs) for rows, gc in here
-                                     if name in gc.data],
-                                    n, total)
-            if total < members:
-                g.require_group(DATA_PRESENT).create_dataset(
-                    name, data=_mask(n, [rows for rows, _ in have]))
+    run: its last chunk wins). :class:`PackedColumns` does the same as the chunks come
+    in."""
+    columns = PackedColumns(n)
+    for chunk in chunks:
+        columns.add(chunk)
+    columns.write(group)
 
 
 def read_packed(group, row: int) -> Node:
@@ -732,7 +1138,11 @@ def read_packed(group, row: int) -> Node:
                 continue
             extra = f"_dataset_attrs/{name}"
             ds_attrs = attrs_of(g[extra]) if extra in g else dict(obj.attrs)
-            node.datasets[name] = Dataset(obj[row, :n_points], ds_attrs)
+            cell = obj[row, :n_points]
+            if obj.attrs.get(DIAGONAL) == "diagonal":
+                ds_attrs.pop(DIAGONAL, None)
+                cell = _expand_diagonal(cell[None], [n_points])[0]
+            node.datasets[name] = Dataset(cell, ds_attrs)
         return node
 
     if not group[PRESENT][row]:
