@@ -453,12 +453,29 @@ def _value_column(plan: SweepPlan, key: str) -> tuple[np.ndarray, str]:
     return np.array([json.dumps(r) for r in raw], dtype=object), ""
 
 
-def _write_summary(f, plan: SweepPlan, entries: dict) -> None:
+def _metric_rows(summary: list[dict]) -> list[tuple]:
+    """A run's summary rows as ``(sample, *METRICS)`` tuples (None -> NaN)."""
+    return [(r["sample"], *(float(r[m]) if r[m] is not None else math.nan for m in METRICS))
+            for r in summary]
+
+
+def _value_columns(plan: SweepPlan) -> tuple[dict, list[tuple]]:
+    """The varied keys' columns (:func:`_value_column`) and, per run, its values as a
+    tuple (the summary table's value fields)."""
+    columns = {k: _value_column(plan, k) for k in plan.spec.keys}
+    per_run = list(zip(*(col.tolist() for col, _ in columns.values()))) if columns else \
+        [()] * plan.spec.n_runs
+    return columns, per_run
+
+
+def _write_summary(f, plan: SweepPlan, entries: dict, values=None) -> None:
+    """The summary table; ``values``: :func:`_value_columns` if computed already (the
+    packed layout's draft computes them while the workers run)."""
     import h5py
 
     spec = plan.spec
     text = h5py.string_dtype()
-    columns = {k: _value_column(plan, k) for k in spec.keys}
+    columns, per_run = values if values is not None else _value_columns(plan)
     fields = [("run_id", text), ("run_index", np.int64), ("sample", text), ("status", text),
               ("reason", text)]
     fields += [(k, float if col.dtype != object else text) for k, (col, _) in columns.items()]
@@ -467,10 +484,9 @@ def _write_summary(f, plan: SweepPlan, entries: dict) -> None:
     for i in range(spec.n_runs):
         run_id = plan.run_id(i)
         e = entries[run_id]
-        for r in e["summary"]:
-            rows.append((run_id, i, r["sample"], e["status"], e["reason"],
-                         *(columns[k][0][i] for k in spec.keys),
-                         *(float(r[m]) if r[m] is not None else math.nan for m in METRICS)))
+        status, reason, vals = e["status"], e["reason"], per_run[i]
+        for sample, *metrics in e.get("rows") or _metric_rows(e["summary"]):
+            rows.append((run_id, i, sample, status, reason, *vals, *metrics))
     table = np.array(rows, dtype=np.dtype(fields))
     ds = f.create_dataset("summary", data=table)
     units = {"run_id": "", "run_index": "", "sample": "", "status": "", "reason": ""}
@@ -565,7 +581,7 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
         if bar:
             bar.failed = sum(e["status"] != OK for e in entries.values())
         draft_at = max(1, math.ceil(DRAFT_AT * spec.n_runs))
-        packed = None
+        packed = values = None
         for chunk in stream:
             t0 = time.perf_counter()
             outcomes, chunk_columns = _journal_chunk(jdir, plan, chunk)
@@ -584,6 +600,7 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
                 f = h5py.File(tmp, "w")  # the workers are started: none inherits it
                 packed = f.create_group("packed")
                 columns.sync(packed)
+                values = _value_columns(plan)
             report.timing["parent"] = report.timing.get("parent", 0.0) + (
                 time.perf_counter() - t0)
             if stop_after is not None and report.ran >= stop_after:
@@ -603,7 +620,7 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
             chunk_columns = packed = None
         for e in entries.values():
             report.counts[e["status"]] = report.counts.get(e["status"], 0) + 1
-        _write_summary(f, plan, entries)
+        _write_summary(f, plan, entries, values)
         report.wall_time = time.perf_counter() - start
         _write_root_attrs(f, plan, report.counts, report.wall_time, command)
         f.close()
@@ -627,7 +644,8 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
 
 
 def _entry(outcome: RunOutcome) -> dict:
-    return {"status": outcome.status, "reason": outcome.reason, "summary": outcome.rows}
+    return {"status": outcome.status, "reason": outcome.reason, "summary": outcome.rows,
+            "rows": _metric_rows(outcome.rows)}
 
 
 def read_run(source, run_id: str | int) -> Node:

@@ -571,22 +571,8 @@ def _cells(col: Column) -> list:
     return col.value
 
 
-def _column_form(parts: list, members: int) -> tuple:
-    """How a column of ``parts`` ``[(sweep positions, Column)]`` is stored: ``('const',
-    kind, value)`` (every run having the group has the same value), ``('typed', kind)``
-    (one value per run, of one type) or ``('mixed',)`` (JSON text with the type)."""
-    kinds = {c.kind for _, c in parts}
-    if len(kinds) != 1 or None in kinds:
-        return ("mixed",)
-    (kind,) = kinds
-    first = parts[0][1].value
-    if sum(len(c.have) for _, c in parts) == members and all(
-            c.const and (c.value is first or _same_value(c.value, first)) for _, c in parts):
-        return ("const", kind, first)
-    return ("typed", kind)
-
-
 def _same_form(a: tuple, b: tuple) -> bool:
+    """Whether two column forms (:meth:`_AttrAcc.form`) are stored alike."""
     return a[:2] == b[:2] and (a[0] != "const" or _same_value(a[2], b[2]))
 
 
@@ -625,7 +611,7 @@ def _put(col: np.ndarray, at, c: Column, kind: tuple) -> None:
 
 
 def _create_column(group, name: str, form: tuple, parts: list, n: int):
-    """Create the column ``name`` in ``group`` in the ``form`` (:func:`_column_form`). A
+    """Create the column ``name`` in ``group`` in the ``form`` (:meth:`_AttrAcc.form`): a
     value the same for every run having the group is stored once (a dataset of the
     value's shape, attribute ``constant`` = 1)."""
     import h5py
@@ -662,7 +648,10 @@ def _write_column(group, name: str, parts: list, n: int, members: int) -> None:
     """A column of ``n`` rows from ``parts``, ``[(sweep positions, Column)]`` over the
     chunks that have the attribute (positions: a slice or an index array, one per row of
     the column's ``have``); ``members``: the number of runs that have the group."""
-    _create_column(group, name, _column_form(parts, members), parts, n)
+    acc = _AttrAcc()
+    for at, c in parts:
+        acc.add(at, c)
+    _create_column(group, name, acc.form(members), parts, n)
 
 
 def _mask(n: int, positions: list) -> np.ndarray:
@@ -776,19 +765,40 @@ def _expand_diagonal(block: np.ndarray, points) -> np.ndarray:
 
 class _AttrAcc:
     """One attribute column of one group path over the sweep: the chunks' :class:`Column`
-    s with their sweep positions (``dirty``: those not yet in the file)."""
+    s with their sweep positions (``dirty``: those not yet in the file), and what
+    :meth:`form` needs, kept up to date as they come in."""
 
-    __slots__ = ("parts", "dirty", "total")
+    __slots__ = ("parts", "dirty", "total", "kinds", "const", "first")
 
     def __init__(self):
         self.parts: list = []
         self.dirty: list = []
         self.total = 0
+        self.kinds: set = set()
+        self.const = True  # every part constant, with the first part's value
+        self.first = None
 
     def add(self, at, col: Column) -> None:
+        if not self.parts:
+            self.first = col.value
         self.parts.append((at, col))
         self.dirty.append((at, col))
         self.total += len(col.have)
+        self.kinds.add(col.kind)
+        if self.const and not (col.const and (col.value is self.first
+                                              or _same_value(col.value, self.first))):
+            self.const = False
+
+    def form(self, members: int) -> tuple:
+        """How the column is stored: ``('const', kind, value)`` (every run having the
+        group, ``members`` of them, has the same value), ``('typed', kind)`` (one value
+        per run, of one type) or ``('mixed',)`` (JSON text with the type)."""
+        if len(self.kinds) != 1 or None in self.kinds:
+            return ("mixed",)
+        (kind,) = self.kinds
+        if self.const and self.total == members:
+            return ("const", kind, self.first)
+        return ("typed", kind)
 
 
 def _runs_of(parts: list) -> list:
@@ -827,6 +837,9 @@ class _DataAcc:
         self.diagonal = True
         self.parts: list = []  # [(sweep positions, DataColumn, the chunk's rows, points)]
         self.dirty: list = []
+        self.total = 0
+        self._attrs: dict | None = None  # the attributes every run has, or None
+        self._uniform = True
 
     def add(self, at, dc: DataColumn, points: np.ndarray, rows: np.ndarray) -> None:
         diagonal = getattr(dc, "diagonal", False)
@@ -842,6 +855,13 @@ class _DataAcc:
         part = (at, dc, rows, points)
         self.parts.append(part)
         self.dirty.append(part)
+        self.total += len(dc.have)
+        if self._uniform:
+            mine = _uniform_ds_attrs([dc])
+            if mine is None or (self._attrs is not None and not _same_attrs(mine, self._attrs)):
+                self._uniform, self._attrs = False, None
+            elif self._attrs is None:
+                self._attrs = mine
 
     def shape(self, width: int) -> tuple:
         return (self.n, max(width, self.width), *((3,) if self.diagonal else self.tail))
@@ -864,11 +884,7 @@ class _DataAcc:
 
     def attrs(self):
         """The dataset's attributes if every run has the same, else None."""
-        return _uniform_ds_attrs([dc for _, dc, _, _ in self.parts])
-
-    @property
-    def total(self) -> int:
-        return sum(len(dc.have) for _, dc, _, _ in self.parts)
+        return self._attrs if self._uniform else None
 
 
 class _GroupAcc:
@@ -991,38 +1007,42 @@ class PackedColumns:
         for path, acc in self._groups.items():
             width = int(acc.n_points.max()) if acc.n_points is not None else 0
             for name, d in acc.data.items():
-                form = self._forms.get((path, name))
-                if form is not None and not _same_data_form(form, _data_form(d, width)):
+                old = self._forms.get((path, name))
+                if old is not None and not _same_data_form(old[0], _data_form(d, width)):
                     return False
         return True
 
     def _sync_attrs(self, g, path: str, attrs: dict, members: int) -> None:
         if not attrs:
             return
-        cols = g.require_group(ATTRS)
+        cols = self._forms.get((path, ATTRS))
+        if cols is None:
+            cols = self._forms[(path, ATTRS)] = g.require_group(ATTRS)
+        lacking = self._forms.setdefault((path, ATTRS_PRESENT), set())
         for name, a in attrs.items():
             key = (path, ATTRS, name)
-            form = _column_form(a.parts, members)
+            form = a.form(members)
             old = self._forms.get(key)
-            if old is not None and _same_form(old, form):
+            if old is not None and _same_form(old[0], form):
                 if form[0] != "const":
-                    _patch_column(cols[name], form, a.dirty)
+                    _patch_column(old[1], form, a.dirty)
             else:
                 if old is not None:
                     del cols[name]
-                _create_column(cols, name, form, a.parts, self.n)
-                self._forms[key] = form
+                self._forms[key] = (form, _create_column(cols, name, form, a.parts, self.n))
             if a.total < members:
                 _put_mask(g.require_group(ATTRS_PRESENT), name,
                           _mask(self.n, [at for at, _ in a.parts]))
-            elif ATTRS_PRESENT in g and name in g[ATTRS_PRESENT]:
+                lacking.add(name)
+            elif name in lacking:
                 del g[ATTRS_PRESENT][name]
+                lacking.discard(name)
 
     def _sync_data(self, g, path: str, name: str, d: _DataAcc, width: int,
                    members: int) -> None:
         key = (path, name)
         if key in self._forms:  # the same form (checked by _in_place): the new rows
-            ds = g[name]
+            ds = self._forms[key][1]
             for at, parts in _runs_of(d.dirty):
                 if isinstance(at, slice):
                     ds[at] = d.block(parts, at.start, at.stop, width)
@@ -1045,12 +1065,15 @@ class PackedColumns:
                 _write_attr_columns(g.require_group(extra),
                                     _by_name([(rows, dc.attrs) for _, dc, rows, _ in d.parts]),
                                     self.n, d.total)
-            self._forms[key] = _data_form(d, width)
+            self._forms[key] = (_data_form(d, width), ds)
+        lacking = self._forms.setdefault((path, DATA_PRESENT), set())
         if d.total < members:
             _put_mask(g.require_group(DATA_PRESENT), name,
                       _mask(self.n, [p[0] for p in d.parts]))
-        elif DATA_PRESENT in g and name in g[DATA_PRESENT]:
+            lacking.add(name)
+        elif name in lacking:
             del g[DATA_PRESENT][name]
+            lacking.discard(name)
 
     def detach(self) -> None:
         """Forget the group synced last (the next :meth:`sync` writes a fresh group)."""
