@@ -22,10 +22,10 @@ Per round it prints the sweep's wall time, the ratio wall / ideal (ideal from th
 round's calibration), the ratio to bare parallel and bare / ideal (the machine's
 share); then the median and range of each over the rounds. Once, before the rounds: the
 per-run cost breakdown (serial, over the subset: parse + build, solve, recording the
-run's tree in the worker, for the packed layout packing the chunk into columns,
-pickling and journalling it, reading the entry back in the parent and the file at the
-end; for the per-run layout the HDF5 encoding and the parent's journal + copy), and the
-per-run costs inside each sweep.
+run in the worker; for the packed layout the task's columns, pickle and journal entry,
+reading the entry back in the parent, filing it and drafting the file while the
+workers run, and completing the file at the end; for the per-run layout the HDF5
+encoding and the parent's journal + copy), and the per-run costs inside each sweep.
 
     python benchmarks/bench_sweep.py [--sweep sweeps/lhs_drained_triaxial.yaml]
                                      [--runs 1000] [-j 2] [--repeat 5] [--every 4]
@@ -47,10 +47,17 @@ from pathlib import Path
 
 import h5py
 
-from gsh_lab.sweep.execute import MAX_CHUNK, _copy_run, _read_chunk, make_plan, run_sweep
+from gsh_lab.sweep.execute import (
+    DRAFT_AT,
+    _copy_run,
+    _read_chunk,
+    chunks,
+    make_plan,
+    run_sweep,
+)
 from gsh_lab.sweep.run import atomic_write, chunk_entry_parts, entry_name, execute
 from gsh_lab.sweep.spec import load_sweep
-from gsh_lab.sweep.tree import encode_image, write_chunks
+from gsh_lab.sweep.tree import ChunkRecorder, PackedColumns, encode_image
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -63,38 +70,61 @@ def calibrate(spec, picks, tmp: Path) -> dict:
     """Serial per-run costs [s] over the runs ``picks`` (means)."""
     plan = make_plan(spec, "bench_sweep", "packed")
     execute(plan, picks[0])  # warm-up: lazy imports, the parameter cache
-    # numbered 0..k-1: the subset's columns then fill a file of k runs
-    outs = [dataclasses.replace(execute(plan, i), index=j) for j, i in enumerate(picks)]
+    k = len(picks)
+    # packed, as the workers do it: each task's runs recorded column-wise into the
+    # task's recorder, then its columns, pickle and journal entry (the file)
+    tasks = chunks(list(range(k)), 2)
+    outs, names = [], []
+    t_entry = 0.0
+    for task in tasks:
+        recorder = ChunkRecorder()
+        part = [execute(plan, picks[j], recorder) for j in task]
+        # numbered 0..k-1: the subset's columns then fill a file of k runs
+        recorder.rows[:] = task
+        part = [dataclasses.replace(o, index=j) for o, j in zip(part, task)]
+        outs += part
+        t0 = time.perf_counter()
+        names.append(entry_name(plan, part))
+        atomic_write(tmp / names[-1], chunk_entry_parts(plan, part, recorder))
+        t_entry += time.perf_counter() - t0
     cost = {"single run": statistics.fmean(o.timing.get("build", 0.0) + o.timing.get("solve", 0.0)
                                            for o in outs),
             "parse + build": statistics.fmean(o.timing.get("build", 0.0) for o in outs),
             "solve": statistics.fmean(o.timing.get("solve", 0.0) for o in outs),
-            "record tree (worker)": statistics.fmean(o.timing["record"] for o in outs)}
-    k = len(outs)
-    # packed: the worker turns its chunk into columns, pickles them and journals them
-    # (writes the entry file); the parent maps each entry file (no copy of its arrays),
-    # and at the end puts the chunks' arrays together into the file
-    parts = [outs[i:i + MAX_CHUNK] for i in range(0, k, MAX_CHUNK)]
+            "record (worker)": statistics.fmean(o.timing["record"] for o in outs),
+            "packed: columns + pickle + journal (worker)": t_entry / k}
+    # the parent maps each entry file (no copy of its arrays) and files its columns; it
+    # drafts the file once DRAFT_AT of the runs are in (the workers still busy) and
+    # completes it at the end (the workers idle)
     t0 = time.perf_counter()
-    names = []
-    for part in parts:
-        names.append(entry_name(plan, part))
-        atomic_write(tmp / names[-1], chunk_entry_parts(plan, part))
-    cost["packed: columns + pickle + journal (worker)"] = (time.perf_counter() - t0) / k
-    t0 = time.perf_counter()
-    columns = [_read_chunk(tmp / name, plan.token)[1] for name in names]
+    entries = [_read_chunk(tmp / name, plan.token)[1] for name in names]
     cost["packed: read entry back (parent)"] = (time.perf_counter() - t0) / k
-    t0 = time.perf_counter()
+    columns = PackedColumns(k)
     with h5py.File(tmp / "packed.h5", "w") as f:
-        write_chunks(f.create_group("packed"), k, columns)
-    cost["packed: file write (parent, end)"] = (time.perf_counter() - t0) / k
+        group = f.create_group("packed")
+        t0 = time.perf_counter()
+        drafted = False
+        for entry in entries:
+            columns.add(entry)
+            if not drafted and columns.runs >= DRAFT_AT * k:
+                columns.sync(group)
+                drafted = True
+        t1 = time.perf_counter()
+        in_place = columns.sync(group)
+        t2 = time.perf_counter()
+    columns.release()
+    cost["packed: add + draft (parent, workers busy)"] = (t1 - t0) / k
+    cost["packed: completion (parent, end)"] = (t2 - t1) / k
     cost["packed: journal per run [kB]"] = sum((tmp / name).stat().st_size
                                                for name in names) / k / 1e3
+    if not in_place:
+        print("  (the draft of the calibration subset was not completed in place)")
     # per-run: the worker encodes an HDF5 image, the parent journals and copies it
     enc, par = [], []
     with h5py.File(tmp / "per_run.h5", "w") as f:
         runs = f.create_group("runs")
-        for o in outs:
+        for i in picks:
+            o = execute(plan, i)
             t0 = time.perf_counter()
             image = encode_image(o.tree, f"bench-{o.run_id}")
             t1 = time.perf_counter()

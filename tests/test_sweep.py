@@ -892,3 +892,24 @@ def test_packed_sweep_drafted_early_equals_written_at_the_end(which, share, want
         run_sweep(spec, out2, workers=1, layout="packed", chunk_size=1, stop_after=2)
     assert calls == [True]
     assert not out2.exists() and not (journal_dir(out2) / ".partial.h5").exists()
+
+
+@pytest.mark.parametrize("n, workers", [(1, 2), (3, 2), (10, 2), (100, 4), (1000, 2),
+                                        (5000, 8)])
+def test_guided_tasks_cover_every_run_once_and_shrink_to_the_end(n, workers):
+    """The default tasks: every run once, in order; none larger than MAX_CHUNK; none
+    smaller than MIN_CHUNK but the last (or for a small sweep); every worker gets at
+    least two tasks when there are runs enough; the tasks shrink to the end, so that
+    the workers finish together."""
+    from gsh_lab.sweep.execute import MAX_CHUNK, MIN_CHUNK, chunks
+
+    tasks = chunks(list(range(n)), workers)
+    assert [i for t in tasks for i in t] == list(range(n))
+    sizes = [len(t) for t in tasks]
+    assert max(sizes) <= MAX_CHUNK
+    assert all(a >= b for a, b in zip(sizes, sizes[1:]))  # shrinking to the end
+    if n >= 2 * workers * MIN_CHUNK:
+        assert min(sizes[:-1]) >= MIN_CHUNK and len(tasks) >= 2 * workers
+        assert sizes[-1] <= MIN_CHUNK
+    assert chunks(list(range(n)), workers, size=7) == [list(range(i, min(i + 7, n)))
+                                                        for i in range(0, n, 7)]

@@ -76,10 +76,15 @@ SWEEP_FORMAT_VERSION = 2
 #: ``layout='auto'``: packed from this many runs on, per-run below
 PACKED_FROM = 200
 #: the largest number of runs per worker task (chunks are smaller for small sweeps, so
-#: that every worker gets several tasks)
-MAX_CHUNK = 25
+#: that every worker gets several tasks). A task costs the parent and the worker about
+#: 3 ms besides its runs (its columns, journal entry and reading it back: per column,
+#: not per run), so large tasks pay: on the 1000-run benchmark, tasks of up to 100
+#: runs made the sweep 7-10 % faster than tasks of up to 25 (benchmarks/bench_sweep.py)
+MAX_CHUNK = 100
 #: the smallest default task (the last tasks of a large sweep)
 MIN_CHUNK = 4
+#: a default task is about the runs left per worker over this
+GUIDED_SHARE = 2
 #: packed layout: the file is drafted once this share of the runs is in (the workers
 #: still busy with the last ones), so that the end only writes the last runs' rows
 DRAFT_AT = 0.85
@@ -127,14 +132,14 @@ def make_plan(spec: SweepSpec, command: str = "", layout: str = "auto") -> Sweep
 
 def chunks(indices: list[int], workers: int, size: int | None = None) -> list[list[int]]:
     """``indices`` cut into tasks: of ``size`` runs if given; by default guided: each task
-    about a quarter of the runs left per worker, at most :data:`MAX_CHUNK` and at least
-    :data:`MIN_CHUNK` runs (fewer for small sweeps, so that every worker gets about
-    four tasks). Tasks shrink towards the end, so the workers finish together (a task
-    of :data:`MAX_CHUNK` runs, the last one on one worker while the others idle, would
-    cost about half a task's time)."""
+    about half the runs left per worker (:data:`GUIDED_SHARE`), at most
+    :data:`MAX_CHUNK` and at least :data:`MIN_CHUNK` runs (fewer for small sweeps, so
+    that every worker gets at least two tasks). Tasks shrink towards the end, so the
+    workers finish together (a task of :data:`MAX_CHUNK` runs, the last one on one
+    worker while the others idle, would cost about half a task's time)."""
     if size is not None:
         return [indices[i:i + size] for i in range(0, len(indices), size)]
-    per = 4 * max(workers, 1)
+    per = GUIDED_SHARE * max(workers, 1)
     least = max(1, min(MIN_CHUNK, math.ceil(len(indices) / per)))
     out, i = [], 0
     while i < len(indices):
