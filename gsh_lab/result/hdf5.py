@@ -106,8 +106,7 @@ def write_result_group(f, result, command: list[str] | None = None,
     f.attrs["wall_time"] = result.wall_time
 
     g = f.create_group("parameters")
-    for name, value in scene.params.values.items():
-        g.attrs[name] = value
+    g.attrs.update(scene.params.values)  # one call: a dict-like sink takes it at once
     units, provenance, meta = _parameter_json(scene.params)
     g.attrs["units"] = units
     g.attrs["provenance"] = provenance
@@ -125,8 +124,7 @@ def write_result_group(f, result, command: list[str] | None = None,
     g.attrs["options"] = _json(scene.level.options)
 
     g = f.create_group("solver")
-    for k, v in scene.solver_settings.items():
-        g.attrs[k] = v
+    g.attrs.update(scene.solver_settings)
 
     if comparison is not None:
         g = f.create_group("comparison")
@@ -152,18 +150,31 @@ def write_result_group(f, result, command: list[str] | None = None,
         for stage in sample.stages:
             name = f"{stage.index:02d}_{stage.spec.name}"
             st = sg.create_group(name)
-            for k, v in _stage_attrs(stage).items():
-                st.attrs[k] = v
-            for k, v in stage.stats.items():
-                st.attrs[k] = v if not isinstance(v, (list, dict)) else _json(v)
+            st.attrs.update(_stage_attrs(stage))
+            st.attrs.update({k: v if not isinstance(v, (list, dict)) else _json(v)
+                             for k, v in stage.stats.items()})
             for k, arr in stage.data.items():
                 ds = st.create_dataset(k, data=np.asarray(arr, dtype=float))
-                if k in VARIABLES:
-                    ds.attrs["units"] = VARIABLES[k][1]
-                    ds.attrs["description"] = VARIABLES[k][2]
-                elif k in _TENSORS:
-                    ds.attrs["units"], ds.attrs["description"] = _TENSORS[k]
+                attrs = _dataset_attrs(k)
+                if attrs:
+                    ds.attrs.update(attrs)
 
+
+def _dataset_attrs(name: str) -> dict:
+    """A result dataset's attributes (units, description), one dict per name."""
+    found = _DATASET_ATTRS.get(name)
+    if found is None:
+        if name in VARIABLES:
+            found = {"units": VARIABLES[name][1], "description": VARIABLES[name][2]}
+        elif name in _TENSORS:
+            found = dict(zip(("units", "description"), _TENSORS[name]))
+        else:
+            found = {}
+        _DATASET_ATTRS[name] = found
+    return found
+
+
+_DATASET_ATTRS: dict = {}
 
 _TENSORS = {
     "strain": ("1", "log strain tensor (diagonal in fixed principal axes; the integral of "
