@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import statistics
 import tempfile
@@ -182,10 +183,12 @@ def bare_parallel(spec, workers: int) -> float:
     return time.perf_counter() - t0
 
 
-def single_run(plan, picks) -> float:
+def single_run(plan, picks) -> tuple[float, float]:
     """The serial single-run time [s]: the mean of parse + build + solve (outputs
-    collected, nothing recorded) over the runs ``picks``."""
-    return statistics.fmean(bare_run(plan, i) for i in picks)
+    collected, nothing recorded) over the runs ``picks``; and its CPU time [s]."""
+    c0 = time.process_time()
+    wall = statistics.fmean(bare_run(plan, i) for i in picks)
+    return wall, (time.process_time() - c0) / len(picks)
 
 
 def main() -> None:
@@ -236,10 +239,11 @@ def main() -> None:
 
         def one_sweep(rep: int):
             out = tmp / f"sweep-{rep}.h5"
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             report = run_sweep(spec, out, workers=args.jobs, progress=False,
                                command="bench_sweep", layout=args.layout)
             wall = time.perf_counter() - t0
+            report.timing["parent_cpu"] = time.process_time() - c0
             size = out.stat().st_size
             with h5py.File(out) as f:
                 in_file = int(f.attrs["n_runs"])
@@ -256,13 +260,19 @@ def main() -> None:
         rows = []
         for rep in range(args.repeat):
             load = _load()
-            before = single_run(plan, picks)
+            before, cpu_before = single_run(plan, picks)
             bare = bare_parallel(spec, args.jobs)
             wall, report, size, in_file = one_sweep(rep)
-            after = single_run(plan, picks)
+            after, cpu_after = single_run(plan, picks)
             single = (before + after) / 2
             ideal = n * single / args.jobs
-            rows.append((wall, ideal, bare, after / before))
+            # CPU: the sweep's processes (parent + workers) against runs x the single
+            # run's CPU time -- the sweep's own cost, whatever the machine gives in
+            # parallel at the moment
+            cpu = report.timing.get("parent_cpu", 0.0) + report.timing.get("worker_cpu", 0.0)
+            cpu_ratio = cpu / (n * (cpu_before + cpu_after) / 2) if "worker_cpu" in \
+                report.timing else math.nan
+            rows.append((wall, ideal, bare, after / before, cpu_ratio))
             counts = ", ".join(f"{c} {s}" for s, c in sorted(report.counts.items()))
             print(f"\n[round {rep + 1}]  load {load} at the start, {_load()} at the end")
             print(f"  single run     {1e3 * single:.3f} ms  (serial calibration: "
@@ -276,6 +286,10 @@ def main() -> None:
                   f" ratio to bare {wall / bare:.2f}, bare / ideal {bare / ideal:.2f}")
             if report.ran:
                 print(f"  inside the sweep: {inside(report)}")
+            print(f"  CPU            {cpu:.2f} s (parent "
+                  f"{report.timing.get('parent_cpu', 0.0):.2f}, workers "
+                  f"{report.timing.get('worker_cpu', math.nan):.2f}) = {cpu_ratio:.2f} x runs x "
+                  "the single run's CPU time")
 
         def stat(name: str, values: list[float]) -> None:
             print(f"  {name:<16s} median {statistics.median(values):.2f}, range "
@@ -288,9 +302,13 @@ def main() -> None:
         stat("ratio to bare", [r[0] / r[2] for r in rows])
         stat("bare / ideal", [r[2] / r[1] for r in rows])
         stat("drift", [r[3] for r in rows])
+        stat("CPU ratio", [r[4] for r in rows])
 
         print("  (drift: the single-run time after the sweep over that before the bare run; "
               "far from 1, the machine's speed changed within the round)")
+        print("  (CPU ratio: CPU time of the sweep's processes over runs x the single run's "
+              "CPU time; the sweep's own overhead, less sensitive to what the machine gives "
+              "in parallel)")
 
 
 if __name__ == "__main__":

@@ -103,6 +103,7 @@ class SweepReport:
     resumed: int = 0  # runs taken from the journal
     wall_time: float = 0.0
     timing: dict = field(default_factory=dict)  # summed worker timings [s] of the runs ran
+    # (and "worker_cpu": the local workers' CPU time over their tasks; "parent", "write")
     layout: str = PER_RUN
 
     @property
@@ -589,6 +590,8 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
         packed = values = None
         for chunk in stream:
             t0 = time.perf_counter()
+            if isinstance(chunk, Journalled):
+                report.timing["worker_cpu"] = report.timing.get("worker_cpu", 0.0) + chunk.cpu
             outcomes, chunk_columns = _journal_chunk(jdir, plan, chunk)
             if chunk_columns is not None:
                 columns.add(chunk_columns)

@@ -216,6 +216,7 @@ def execute_chunk(plan: SweepPlan, indices: list[int], journal=None):
     """
     if plan.layout == PER_RUN:
         return [execute(plan, i) for i in indices]
+    cpu = time.process_time()
     recorder = ChunkRecorder()
     outcomes = [execute(plan, i, recorder) for i in indices]
     parts = chunk_entry_parts(plan, outcomes, recorder)
@@ -223,16 +224,18 @@ def execute_chunk(plan: SweepPlan, indices: list[int], journal=None):
         return b"".join(parts)
     name = entry_name(plan, outcomes)
     atomic_write(Path(journal) / name, parts)
-    return Journalled(name, len(outcomes))
+    return Journalled(name, len(outcomes), time.process_time() - cpu)
 
 
 @dataclass
 class Journalled:
     """A worker's answer for a packed chunk it journalled itself: the entry's file name in
-    the journal folder, and its number of runs."""
+    the journal folder, its number of runs, and the CPU time [s] the worker spent on it
+    (runs, recording, entry)."""
 
     name: str
     n_runs: int
+    cpu: float = 0.0
 
 
 def entry_name(plan: SweepPlan, outcomes: list[RunOutcome]) -> str:
@@ -349,7 +352,8 @@ def sample_metrics(sample, solve_time: float, below: float) -> dict[str, float]:
     stages = [st for st in sample.stages if st.data and len(st.data.get("q", ())) > 0]
     if not stages:
         return out
-    cat = {k: np.concatenate([st.data[k] for st in stages])
+    cat = {k: (stages[0].data[k] if len(stages) == 1 else
+               np.concatenate([st.data[k] for st in stages]))
            for k in ("q", "p", "eps_a", "eps_v", "void_ratio")}
     i = int(np.argmax(cat["q"]))
     out["peak_q"], out["eps_a_at_peak_q"] = float(cat["q"][i]), float(cat["eps_a"][i])

@@ -393,11 +393,12 @@ class RecordedGroup:
     interface that :func:`gsh_lab.result.hdf5.write_result_group` uses (``attrs[...] =``,
     ``create_group``, ``create_dataset``); ``attrs`` is a plain dict."""
 
-    __slots__ = ("_recorder", "_path", "_row", "attrs")
+    __slots__ = ("_recorder", "_path", "_row", "_record", "attrs")
 
     def __init__(self, recorder: ChunkRecorder, path: str, row: int):
         self._recorder, self._path, self._row = recorder, path, row
-        runs = recorder._group(path).runs
+        self._record = record = recorder._group(path)
+        runs = record.runs
         if runs and runs[-1][0] == row:
             raise ValueError(f"name already exists: {path!r}")
         self.attrs: dict = {}
@@ -408,7 +409,7 @@ class RecordedGroup:
                              self._row)
 
     def create_dataset(self, name: str, data) -> _RecordedDataset:
-        table = self._recorder._group(self._path).data
+        table = self._record.data
         entries = table.get(name)
         if entries is None:
             entries = table[name] = []
