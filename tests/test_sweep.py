@@ -892,6 +892,12 @@ def test_packed_sweep_drafted_early_equals_written_at_the_end(which, share, want
         run_sweep(spec, out2, workers=1, layout="packed", chunk_size=1, stop_after=2)
     assert calls == [True]
     assert not out2.exists() and not (journal_dir(out2) / ".partial.h5").exists()
+    # resumed: the journalled runs and the new ones drafted and completed again
+    calls.clear()
+    report = run_sweep(spec, out2, workers=1, layout="packed", chunk_size=1, resume=True)
+    assert report.resumed == 2 and report.ran == spec.n_runs - 2
+    assert calls and calls[-1] is True
+    assert same_runs(plain, out2) == spec.n_runs
 
 
 @pytest.mark.parametrize("n, workers", [(1, 2), (3, 2), (10, 2), (100, 4), (1000, 2),
