@@ -11,10 +11,11 @@ Design (see ``docs/sweep.md``, "Resume" and "Layouts")
   (``OUT.journal/.partial.h5``) as ``/runs/<run_id>`` as it comes in; packed layout,
   one entry ``<first_run_id>+<n>.pkl`` per chunk holding the chunk's runs already as
   columns (:func:`~gsh_lab.sweep.run.chunk_entry_parts`), written by the local worker
-  that ran it (Dask: by the parent), mapped by the parent and put together as it
-  comes in (:class:`~gsh_lab.sweep.tree.PackedColumns`: the datasets copied into the
-  sweep-wide arrays while the workers run), so that the end only creates the HDF5
-  objects under ``/packed``.
+  that ran it (Dask: by the parent), mapped by the parent and filed as it comes in
+  (:class:`~gsh_lab.sweep.tree.PackedColumns`); once :data:`DRAFT_AT` of the runs are
+  in, the parent drafts ``/packed`` in the temporary file while the workers run the
+  last ones, and at the end completes it (the last runs' rows), or writes it afresh
+  if a dataset grew.
 * When every run is in, the summary table and the root attributes are written, the
   temporary file is renamed to ``OUT`` and the journal removed.
 * After an interruption (Ctrl-C, ``kill -9`` of the parent, a dead worker) the journal

@@ -901,14 +901,16 @@ class _GroupAcc:
 class PackedColumns:
     """The packed columns of ``n`` runs (``/packed``), put together as the chunks come in.
 
-    :meth:`add` takes a chunk (:func:`pack_chunk`): its dataset blocks are copied into
-    sweep-wide arrays, its attribute columns filed. :meth:`sync` brings an HDF5 group in
-    line with what has been added: the first call creates the objects; a later call on
-    the same group writes only the rows added since, and replaces a small object whose
-    form changed (an attribute that stopped being constant; HDF5 does not reclaim the
-    few bytes of the old one). A sweep's parent adds the chunks while the workers run,
-    syncs a draft of the file once most runs are in (the workers still busy with the
-    last ones) and again at the end, which then only writes the last runs' rows.
+    :meth:`add` takes a chunk (:func:`pack_chunk` or a :class:`ChunkRecorder`'s): its
+    dataset blocks and attribute columns are filed (the blocks stay views of the
+    journal entry until a sync puts them into the sweep-wide arrays it writes).
+    :meth:`sync` brings an HDF5 group in line with what has been added: the first call
+    creates the objects; a later call on the same group writes only the rows added
+    since, and replaces a small object whose form changed (an attribute that stopped
+    being constant; HDF5 does not reclaim the few bytes of the old one). A sweep's
+    parent adds the chunks while the workers run, syncs a draft of the file once most
+    runs are in (the workers still busy with the last ones) and again at the end, which
+    then only writes the last runs' rows.
 
     A sweep row in several chunks holds the same run, journalled twice: the last chunk
     that has it wins (the distinct chunks are put together afresh, and only a fresh
