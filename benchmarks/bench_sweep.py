@@ -20,7 +20,11 @@ therefore measures in ``--repeat`` rounds (default 5), each of:
 
 Per round it prints the sweep's wall time, the ratio wall / ideal (ideal from the
 round's calibration), the ratio to bare parallel and bare / ideal (the machine's
-share); then the median and range of each over the rounds. Once, before the rounds: the
+share), and the CPU time of the sweep's processes against runs x the single run's CPU
+time; then the median and range of each over the rounds, and the ratio in the rounds
+where the machine gave its full parallel speed (bare / ideal <= 1.1, drift within
+10 %: on this shared machine the second core is at times much slower, which no sweep
+can make up for). Once, before the rounds: the
 per-run cost breakdown (serial, over the subset: parse + build, solve, recording the
 run in the worker; for the packed layout the task's columns, pickle and journal entry,
 reading the entry back in the parent, filing it and drafting the file while the
@@ -307,8 +311,17 @@ def main() -> None:
         print("  (drift: the single-run time after the sweep over that before the bare run; "
               "far from 1, the machine's speed changed within the round)")
         print("  (CPU ratio: CPU time of the sweep's processes over runs x the single run's "
-              "CPU time; the sweep's own overhead, less sensitive to what the machine gives "
-              "in parallel)")
+              "CPU time; the sweep's own overhead, though it too grows when the machine is "
+              "contended)")
+        # the rounds in which the machine gave its full parallel speed (bare parallel
+        # within 10 % of the ideal, the calibration steady within 10 %)
+        full = [r for r in rows if r[2] / r[1] <= 1.1 and 0.9 <= r[3] <= 1.1]
+        if full:
+            print(f"  rounds with bare / ideal <= 1.10 and drift within 10 %: {len(full)} of "
+                  f"{len(rows)}; ratio " + ", ".join(f"{r[0] / r[1]:.2f}" for r in full)
+                  + f" (median {statistics.median(r[0] / r[1] for r in full):.2f})")
+        else:
+            print(f"  no round with bare / ideal <= 1.10 and drift within 10 % (of {len(rows)})")
 
 
 if __name__ == "__main__":
