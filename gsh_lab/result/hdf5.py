@@ -153,6 +153,11 @@ def write_result_group(f, result, command: list[str] | None = None,
             st.attrs.update(_stage_attrs(stage))
             st.attrs.update({k: v if not isinstance(v, (list, dict)) else _json(v)
                              for k, v in stage.stats.items()})
+            many = getattr(st, "create_datasets", None)  # a sweep's recorder: all at once
+            if many is not None:
+                many({k: (np.asarray(arr, dtype=float), _dataset_attrs(k))
+                      for k, arr in stage.data.items()})
+                continue
             for k, arr in stage.data.items():
                 ds = st.create_dataset(k, data=np.asarray(arr, dtype=float))
                 attrs = _dataset_attrs(k)

@@ -419,6 +419,19 @@ class RecordedGroup:
         entries.append((self._row, np.asarray(data), attrs))
         return _RecordedDataset(attrs)
 
+    def create_datasets(self, items: dict) -> None:
+        """Several datasets at once: ``{name: (array, attributes)}``. The attribute dicts
+        are kept as given, not copied (the result writer passes one shared dict per
+        dataset name; the columns then see them identical across runs)."""
+        table, row = self._record.data, self._row
+        for name, (data, attrs) in items.items():
+            entries = table.get(name)
+            if entries is None:
+                entries = table[name] = []
+            elif entries[-1][0] == row:
+                raise ValueError(f"name already exists: {name!r}")
+            entries.append((row, data, attrs))
+
 
 class ChunkRecorder:
     """The runs of a chunk recorded group by group, for the packed layout.
