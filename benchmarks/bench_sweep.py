@@ -273,7 +273,8 @@ def main() -> None:
             # CPU: the sweep's processes (parent + workers) against runs x the single
             # run's CPU time -- the sweep's own cost, whatever the machine gives in
             # parallel at the moment
-            cpu = report.timing.get("parent_cpu", 0.0) + report.timing.get("worker_cpu", 0.0)
+            cpu = report.timing.get("parent_cpu", 0.0) + (  # -j 1: the tasks run in the parent
+                report.timing.get("worker_cpu", 0.0) if args.jobs > 1 else 0.0)
             cpu_ratio = cpu / (n * (cpu_before + cpu_after) / 2) if "worker_cpu" in \
                 report.timing else math.nan
             rows.append((wall, ideal, bare, after / before, cpu_ratio))

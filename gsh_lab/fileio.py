@@ -52,11 +52,13 @@ if hasattr(os, "sysconf"):
 
 def _write_buffers(fd: int, parts: list) -> None:
     """Write the buffers ``parts`` to the file descriptor ``fd`` one after the other:
-    ``os.writev``, many buffers per system call (a sweep's journal entry is some
-    hundreds of small arrays: one ``write`` each costs about five times as much), else
-    (Windows) one joined write."""
-    if not hasattr(os, "writev"):
-        os.write(fd, b"".join(parts))  # pragma: no cover - not POSIX
+    ``os.writev``, many buffers per system call and no copy into a file buffer (a
+    sweep's journal entry is a header, a pickle and its arrays), else (not POSIX) one
+    joined write."""
+    if not hasattr(os, "writev"):  # pragma: no cover - not POSIX
+        view = memoryview(b"".join(parts))
+        while len(view):
+            view = view[os.write(fd, view):]
         return
     views = [memoryview(p).cast("B") for p in parts]
     views = [v for v in views if len(v)]

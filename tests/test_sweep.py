@@ -510,7 +510,7 @@ def test_packed_and_per_run_layouts_hold_the_same_runs(mixed):
         alone = read_result_group(f["runs/0002"])
     with h5py.File(packed) as f:
         assert f.attrs["layout"] == "packed" and "runs" not in f
-        assert f.attrs["format_version"] == 2
+        assert f.attrs["format_version"] == 3
         run = read_run(f, "0002")
     # the reader also gives read_result's structure
     assert run.result().keys() == alone.keys() == {"dense"}
@@ -527,6 +527,21 @@ def test_packed_and_per_run_layouts_hold_the_same_runs(mixed):
     assert _untimed(other) != _untimed(read_run(packed, 2))
     with pytest.raises(KeyError):
         read_run(packed, "0003")
+
+
+def test_read_run_refuses_a_newer_format(mixed, tmp_path):
+    """A sweep file of a format version this reader does not know is refused with the
+    version named, not read wrongly."""
+    import shutil
+
+    _, _, packed = mixed
+    newer = tmp_path / "newer.h5"
+    shutil.copy(packed, newer)
+    with h5py.File(newer, "r+") as f:
+        f.attrs["format_version"] = 4
+    with pytest.raises(ValueError, match="format version 4; .* reads versions up to 3"):
+        read_run(newer, 2)
+    assert read_run(packed, 2).attrs["run_index"] == 2  # the same file at version 3: read
 
 
 def test_packed_layout_is_column_wise(mixed):
@@ -791,6 +806,28 @@ def test_packed_tensors_of_fixed_axes_are_stored_as_diagonals(tmp_path, order):
             assert s["_present"][i] == 0 and np.isnan(s["d"][i]).all()
 
 
+def _units_tree(i: int):
+    """Run ``i``: a dataset whose units differ between runs (kept in a side group)."""
+    from gsh_lab.sweep.tree import Node
+
+    n = Node()
+    n.create_group("s").create_dataset("x", data=np.arange(3.0) + i).attrs["units"] = (
+        "Pa" if i % 2 == 0 else "kPa")
+    return n
+
+
+def _snapshot(group) -> dict:
+    """Every dataset of an h5py group: its values (as bytes) and attributes."""
+    out = {}
+
+    def visit(name, obj):
+        if isinstance(obj, h5py.Dataset):
+            out[name] = (obj[()].tobytes() if obj.dtype.kind in "biuf" else
+                         repr(obj[()]), sorted((k, repr(v)) for k, v in obj.attrs.items()))
+    group.visititems(visit)
+    return out
+
+
 def _chunk_columns(trees, parts):
     from gsh_lab.sweep.run import RunOutcome, SweepPlan, chunk_entry, read_chunk_entry
 
@@ -805,7 +842,9 @@ def _chunk_columns(trees, parts):
     (_odd_tree, ([3, 5], [0, 1], [2, 4]), 2, True),  # an attribute some runs lack
     (_odd_tree, ([0, 1], [2, 3], [4, 5]), 1, False),  # more points later: not in place
     (_tensor_tree, ([3, 5], [0, 1], [2, 4]), 1, True),
-    (_tensor_tree, ([0, 1], [2, 4], [3, 5]), 2, False),  # diagonal, then full tensors
+    (_tensor_tree, ([0, 1, 2, 4, 5], [3]), 1, False),  # diagonal, then full tensors
+    (_units_tree, ([0, 2], [1, 3]), 1, False),  # dataset attributes differ between runs
+    (_units_tree, ([0, 1], [2, 3]), 1, False),  # ... from the second chunk on
     (_odd_tree, ([3, 4], [0, 1], [3, 5]), 2, False),  # run 3 twice
 ])
 def test_packed_draft_then_completed_equals_written_at_once(tmp_path, make, parts, split,
@@ -813,8 +852,9 @@ def test_packed_draft_then_completed_equals_written_at_once(tmp_path, make, part
     """The sweep's draft: the columns of the first chunks synced into a group, the rest
     added and synced into the same group (the new rows patched, objects whose form
     changed replaced) give every run exactly as writing all chunks at once; when that
-    cannot be done in place (a dataset grew, or a run came twice) sync says so and
-    writes nothing, and a fresh group gets it right."""
+    cannot be done in place (a dataset grew or stopped being diagonal, its attributes
+    differ between runs, or a run came twice) sync says so and writes nothing, and a
+    fresh group gets it right."""
     from gsh_lab.sweep.tree import PackedColumns, read_packed, write_chunks
 
     trees = [make(i) for i in range(6)]
@@ -827,11 +867,14 @@ def test_packed_draft_then_completed_equals_written_at_once(tmp_path, make, part
             pc.add(c)
         draft = f.create_group("draft")
         assert pc.sync(draft) is True
+        before = _snapshot(draft)
         for c in columns[split:]:
             pc.add(c)
         assert pc.runs == len(runs)
         done = pc.sync(draft)
         assert done is in_place
+        if not done:  # refused: the draft is as it was
+            assert _snapshot(draft) == before
         if not done:
             pc.detach()
             assert pc.sync(f.create_group("fresh")) is True
@@ -857,13 +900,17 @@ def test_packed_draft_then_completed_equals_written_at_once(tmp_path, make, part
                     assert np.array_equal(np.asarray(a.asstr()[()]), np.asarray(b.asstr()[()])), name
 
 
-@pytest.mark.parametrize("which, share, want", [
-    ("reference", 0.3, [True, True]),  # drafted after run 0, completed in place
-    ("mixed", 0.3, [True, True]),  # after the invalid run 0: the datasets come later
-    ("mixed", 0.6, [True, False, True]),  # after run 1 (7 points): run 2 has 11, afresh
+@pytest.mark.parametrize("which, share, want, resumed", [
+    # drafted after run 0, completed in place; resumed after 2 of 4: drafted at run 3
+    ("reference", 0.3, [True, True], [True, True]),
+    # after the invalid run 0 (the datasets come later); resumed after 2 of 3: the last
+    # run completes the sweep, no draft
+    ("mixed", 0.3, [True, True], [True]),
+    ("mixed", 0.6, [True, False, True], [True]),  # after run 1 (7 points): run 2 has 11
 ])
-def test_packed_sweep_drafted_early_equals_written_at_the_end(which, share, want, request,
-                                                              tmp_path, monkeypatch):
+def test_packed_sweep_drafted_early_equals_written_at_the_end(which, share, want, resumed,
+                                                              request, tmp_path,
+                                                              monkeypatch):
     """The packed file drafted once a share of the runs is in (DRAFT_AT) and completed at
     the end -- in place, or in a fresh file when a dataset grew -- holds every run as the
     sweep without a draft does; an interruption after the draft leaves no partial file."""
@@ -892,11 +939,11 @@ def test_packed_sweep_drafted_early_equals_written_at_the_end(which, share, want
         run_sweep(spec, out2, workers=1, layout="packed", chunk_size=1, stop_after=2)
     assert calls == [True]
     assert not out2.exists() and not (journal_dir(out2) / ".partial.h5").exists()
-    # resumed: the journalled runs and the new ones drafted and completed again
+    # resumed: the journalled runs and the new ones (drafted again if runs are left)
     calls.clear()
     report = run_sweep(spec, out2, workers=1, layout="packed", chunk_size=1, resume=True)
     assert report.resumed == 2 and report.ran == spec.n_runs - 2
-    assert calls and calls[-1] is True
+    assert calls == resumed
     assert same_runs(plain, out2) == spec.n_runs
 
 
@@ -919,3 +966,31 @@ def test_guided_tasks_cover_every_run_once_and_shrink_to_the_end(n, workers):
         assert sizes[-1] <= MIN_CHUNK
     assert chunks(list(range(n)), workers, size=7) == [list(range(i, min(i + 7, n)))
                                                         for i in range(0, n, 7)]
+
+
+def test_packed_attributes_keep_the_sign_of_zero(tmp_path):
+    """An attribute +0.0 in some runs and -0.0 in another is not taken for a constant:
+    every run reads back with its own sign (scalars, numpy scalars and arrays)."""
+    import math
+
+    from gsh_lab.sweep.tree import Node, read_packed, write_packed
+
+    trees = []
+    for i in range(3):
+        n = Node()
+        z = -0.0 if i == 2 else 0.0
+        n.attrs.update(x=z, y=np.float32(z), a=np.array([1.0, z]), same=-0.0)
+        trees.append(n)
+    with h5py.File(tmp_path / "z.h5", "w") as f:
+        write_packed(f.create_group("p"), trees)
+    with h5py.File(tmp_path / "z.h5") as f:
+        assert "constant" not in f["p/_attrs/x"].attrs
+        assert f["p/_attrs/same"].attrs["constant"] == 1
+        for i in range(3):
+            got = read_packed(f["p"], i).attrs
+            want = -1.0 if i == 2 else 1.0
+            assert math.copysign(1.0, got["x"]) == want, i
+            assert math.copysign(1.0, float(got["y"])) == want, i
+            assert math.copysign(1.0, got["a"][1]) == want, i
+            assert math.copysign(1.0, got["same"]) == -1.0
+            assert got["a"][0] == 1.0 and got.keys() == trees[i].attrs.keys()

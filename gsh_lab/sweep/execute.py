@@ -72,8 +72,10 @@ from gsh_lab.sweep.spec import SweepSpec, parse_value_quantity
 from gsh_lab.sweep.tree import ChunkColumns, Node, PackedColumns, read_packed, read_tree
 
 SWEEP_FORMAT = "gsh-lab sweep"
-#: 2: the root attribute ``layout`` and the packed layout (version 1 files are per-run)
-SWEEP_FORMAT_VERSION = 2
+#: 2: the root attribute ``layout`` and the packed layout (version 1 files are per-run);
+#: 3: packed tensors of fixed principal axes may be stored as their diagonals
+#: (attribute ``_packed = 'diagonal'``). :func:`read_run` reads versions 1 to 3.
+SWEEP_FORMAT_VERSION = 3
 #: ``layout='auto'``: packed from this many runs on, per-run below
 PACKED_FROM = 200
 #: the largest number of runs per worker task (chunks are smaller for small sweeps, so
@@ -675,6 +677,10 @@ def read_run(source, run_id: str | int) -> Node:
     f = source
     if f.attrs.get("format") != SWEEP_FORMAT:
         raise ValueError(f"{f.filename}: not a gsh-lab sweep file")
+    version = int(f.attrs.get("format_version", 1))
+    if version > SWEEP_FORMAT_VERSION:
+        raise ValueError(f"{f.filename}: sweep file format version {version}; this gsh-lab "
+                         f"({__version__}) reads versions up to {SWEEP_FORMAT_VERSION}")
     layout = f.attrs.get("layout", PER_RUN)
     if layout == PER_RUN:
         if isinstance(run_id, int):  # run ids: the index with SweepSpec.run_id's width

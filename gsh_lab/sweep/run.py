@@ -209,10 +209,11 @@ def execute_chunk(plan: SweepPlan, indices: list[int], journal=None):
     """Run several indices (one task of a worker: fewer round trips than one per run).
 
     Per-run layout: the outcomes (each with its HDF5 image). Packed: the chunk's journal
-    entry, built here in the worker (:func:`chunk_entry`: the chunk's runs already as
-    columns); with ``journal`` (a folder: local worker processes) the worker writes the
-    entry there itself and returns only a :class:`Journalled` note (no array goes
-    through the pipe to the parent), else the entry's bytes (Dask).
+    entry, built here in the worker (the runs recorded into a :class:`ChunkRecorder`,
+    the entry's buffers by :func:`chunk_entry_parts`); with ``journal`` (a folder: local
+    worker processes) the worker writes the entry there itself (one ``writev``) and
+    returns only a :class:`Journalled` note (no array goes through the pipe to the
+    parent), else the entry's bytes (Dask).
     """
     if plan.layout == PER_RUN:
         return [execute(plan, i) for i in indices]

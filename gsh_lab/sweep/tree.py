@@ -45,6 +45,7 @@ e.g. ``parameters``, ``runs/dense``, ``runs/dense/stages/00_shear``)::
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -97,7 +98,8 @@ class Node:
         """Pickle the float datasets as one block (a tree sent between processes): one
         array per group instead of one per dataset, several times faster to pickle and
         unpickle; :meth:`__setstate__` restores them as views of it. (The packed
-        journal does not pickle trees: it holds a chunk's columns, :func:`pack_chunk`.)"""
+        journal does not pickle trees: it holds a chunk's columns,
+        :class:`ChunkRecorder`.)"""
         ds = self.datasets
         if ds and all(d.data.dtype == np.float64 for d in ds.values()):
             names = list(ds)
@@ -147,22 +149,39 @@ _PLAIN = (str, int, bool)
 
 
 def _same_value(a, b) -> bool:
+    """Whether two attribute values are the same: of one type, equal, NaN equal to NaN,
+    and -0.0 not equal to +0.0 (a packed column keeps a value once if it is the same in
+    every run: the sign of a zero must come back)."""
     if a is b and type(a) in _PLAIN:
         return True
     if type(a) in _PLAIN and type(b) in _PLAIN:
         return type(a) is type(b) and a == b
     if type(a) is float and type(b) is float:
-        return a == b or (a != a and b != b)
+        return (a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))) \
+            or (a != a and b != b)
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         a, b = np.asarray(a), np.asarray(b)
         if a.shape != b.shape or a.dtype.kind != b.dtype.kind:
             return False
-        return bool(np.array_equal(a, b, equal_nan=a.dtype.kind in "fc"))
+        return _same_array(a, b)
     if type(a) is not type(b):
         return False
-    if isinstance(a, (float, np.floating)) and np.isnan(a):
-        return bool(np.isnan(b))
+    if isinstance(a, (float, np.floating)):
+        if np.isnan(a):
+            return bool(np.isnan(b))
+        return bool(a == b) and bool(np.signbit(a) == np.signbit(b))
     return bool(a == b)
+
+
+def _same_array(a: np.ndarray, b) -> bool:
+    """Element for element equal (NaN equal to NaN, the sign of zeros compared)."""
+    if a.dtype.kind not in "fc":
+        return bool(np.array_equal(a, b))
+    if not np.array_equal(a, b, equal_nan=True):
+        return False
+    zero = a == 0
+    return not zero.any() or bool(np.array_equal(np.signbit(a.real[zero]),
+                                                 np.signbit(np.asarray(b).real[zero])))
 
 
 def _same_attrs(a: dict, b: dict) -> bool:
@@ -270,13 +289,16 @@ def _same_scalars(values: list, kind: str) -> bool:
     """Whether a list of scalars of one Python type are all equal (NaN equals NaN)."""
     first = values[0]
     if values.count(first) == len(values):  # identity or ==, in C
+        if kind == "f" and first == 0.0:  # -0.0 == +0.0: the signs too
+            sign = math.copysign(1.0, first)
+            return all(math.copysign(1.0, v) == sign for v in values)
         return True
     return kind == "f" and first != first and all(v != v for v in values)
 
 
 @dataclass
 class Column:
-    """One attribute of the runs of a chunk that have its group (see :func:`pack_chunk`).
+    """One attribute of the runs of a chunk that have its group (:class:`ChunkRecorder`).
 
     ``kind``: the values' column type (:func:`_kind`), ``None`` if they have none in
     common; ``have``: the chunk rows (0 .. k-1) that have the attribute; ``const``: every
@@ -316,7 +338,7 @@ def _pack_column(values: list, have) -> Column:
             return Column(kind, have, False, list(values))
         return Column(kind, have, False, np.array(values, dtype=_DTYPE[k]))
     col = np.array(values, dtype=np.dtype(kind[2]))  # an array kind: (rows, *shape)
-    if np.array_equal(col, np.broadcast_to(col[0], col.shape), equal_nan=col.dtype.kind in "fc"):
+    if _same_array(col, np.broadcast_to(col[0], col.shape)):
         return Column(kind, have, True, first)
     return Column(kind, have, False, col)
 
@@ -363,7 +385,7 @@ class GroupColumns:
 class ChunkColumns:
     """The packed columns of a chunk of runs: ``rows`` (the runs' rows of the sweep, one
     per chunk row) and ``groups`` ``{group path: GroupColumns}``. Built by the worker
-    (:func:`pack_chunk`), journalled as a pickle, and put together by the parent
+    (:class:`ChunkRecorder`), journalled as a pickle, and put together by the parent
     (:class:`PackedColumns`)."""
 
     rows: np.ndarray
@@ -856,7 +878,7 @@ class _DataAcc:
         self._uniform = True
 
     def add(self, at, dc: DataColumn, points: np.ndarray, rows: np.ndarray) -> None:
-        diagonal = getattr(dc, "diagonal", False)
+        diagonal = dc.diagonal
         tail = (3, 3) if diagonal else dc.data.shape[2:]
         if self.tail is None:
             self.tail, self.dtype = tail, dc.data.dtype
@@ -888,7 +910,7 @@ class _DataAcc:
         out = np.full((stop - start, *shape[1:]), fill, dtype=self.dtype)
         for at, dc, _, points in parts:
             b = dc.data
-            if getattr(dc, "diagonal", False) and not self.diagonal:
+            if dc.diagonal and not self.diagonal:
                 b = _expand_diagonal(b, points)
             if out.dtype.kind == "f" and b.dtype.kind != "f":  # padding: 0 -> NaN
                 b = b.astype(out.dtype)
@@ -938,9 +960,6 @@ class PackedColumns:
         self._groups: dict[str, _GroupAcc] = {}
         self._synced = None  # the h5py group synced last, and its objects' forms
         self._forms: dict = {}
-
-    def __len__(self) -> int:
-        return len(self._chunks)
 
     @property
     def runs(self) -> int:
@@ -1019,12 +1038,15 @@ class PackedColumns:
 
     def _in_place(self) -> bool:
         """Whether every dataset written by the last sync keeps its shape, dtype and
-        attributes (else the group is written afresh)."""
+        attributes, the same in every run (else the group is written afresh: a dataset
+        whose attributes differ between runs keeps them in a side group, which is
+        written with the dataset)."""
         for path, acc in self._groups.items():
             width = int(acc.n_points.max()) if acc.n_points is not None else 0
             for name, d in acc.data.items():
                 old = self._forms.get((path, name))
-                if old is not None and not _same_data_form(old[0], _data_form(d, width)):
+                if old is not None and (old[0][3] is None or
+                                        not _same_data_form(old[0], _data_form(d, width))):
                     return False
         return True
 
@@ -1034,7 +1056,6 @@ class PackedColumns:
         cols = self._forms.get((path, ATTRS))
         if cols is None:
             cols = self._forms[(path, ATTRS)] = g.require_group(ATTRS)
-        lacking = self._forms.setdefault((path, ATTRS_PRESENT), set())
         for name, a in attrs.items():
             key = (path, ATTRS, name)
             form = a.form(members)
@@ -1046,13 +1067,9 @@ class PackedColumns:
                 if old is not None:
                     del cols[name]
                 self._forms[key] = (form, _create_column(cols, name, form, a.parts, self.n))
-            if a.total < members:
+            if a.total < members:  # (a run lacking it keeps lacking it: no mask goes)
                 _put_mask(g.require_group(ATTRS_PRESENT), name,
                           _mask(self.n, [at for at, _ in a.parts]))
-                lacking.add(name)
-            elif name in lacking:
-                del g[ATTRS_PRESENT][name]
-                lacking.discard(name)
 
     def _sync_data(self, g, path: str, name: str, d: _DataAcc, width: int,
                    members: int) -> None:
@@ -1075,21 +1092,14 @@ class PackedColumns:
                 for k, v in attrs.items():
                     ds.attrs[k] = v
             else:  # never the case for write_result_group's datasets; kept exact anyway
-                extra = f"_dataset_attrs/{name}"
-                if extra in g:
-                    del g[extra]
+                extra = f"_dataset_attrs/{name}"  # (a fresh group: see _in_place)
                 _write_attr_columns(g.require_group(extra),
                                     _by_name([(rows, dc.attrs) for _, dc, rows, _ in d.parts]),
                                     self.n, d.total)
             self._forms[key] = (_data_form(d, width), ds)
-        lacking = self._forms.setdefault((path, DATA_PRESENT), set())
         if d.total < members:
             _put_mask(g.require_group(DATA_PRESENT), name,
                       _mask(self.n, [p[0] for p in d.parts]))
-            lacking.add(name)
-        elif name in lacking:
-            del g[DATA_PRESENT][name]
-            lacking.discard(name)
 
     def detach(self) -> None:
         """Forget the group synced last (the next :meth:`sync` writes a fresh group)."""
