@@ -82,7 +82,7 @@ PACKED_FROM = 200
 #: that every worker gets several tasks). A task costs the parent and the worker about
 #: 3 ms besides its runs (its columns, journal entry and reading it back: per column,
 #: not per run), so large tasks pay: on the 1000-run benchmark, tasks of up to 100
-#: runs made the sweep 7-10 % faster than tasks of up to 25 (benchmarks/bench_sweep.py)
+#: runs took 0.936 of the wall of tasks of up to 25 (docs/bench/sweep_ab.txt)
 MAX_CHUNK = 100
 #: the smallest default task (the last tasks of a large sweep)
 MIN_CHUNK = 4
@@ -90,6 +90,9 @@ MIN_CHUNK = 4
 GUIDED_SHARE = 2
 #: packed layout: the file is drafted once this share of the runs is in (the workers
 #: still busy with the last ones), so that the end only writes the last runs' rows
+#: (28-106 ms instead of 147-246 for the 1000-run benchmark). On 2 cores with 2
+#: workers the draft's CPU comes from the workers: no gain in wall time there
+#: (docs/bench/sweep_ab.txt); it pays where the parent has a core of its own
 DRAFT_AT = 0.85
 
 
