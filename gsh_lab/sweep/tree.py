@@ -286,7 +286,8 @@ def _is_text(ds) -> bool:
 
 
 def _same_scalars(values: list, kind: str) -> bool:
-    """Whether a list of scalars of one Python type are all equal (NaN equals NaN)."""
+    """Whether a list of scalars of one Python type are all equal (NaN equals NaN; -0.0 is
+    not +0.0)."""
     first = values[0]
     if values.count(first) == len(values):  # identity or ==, in C
         if kind == "f" and first == 0.0:  # -0.0 == +0.0: the signs too
