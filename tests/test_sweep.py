@@ -883,6 +883,10 @@ def test_packed_draft_then_completed_equals_written_at_once(tmp_path, make, part
         got = f["draft"] if in_place else f["fresh"]
         for i in runs:
             assert read_packed(got, i) == read_packed(f["once"], i), i
+            if make is _units_tree:  # against the run itself: its own units come back
+                x = read_packed(got, i)["s"]["x"]
+                assert x.attrs == trees[i]["s"]["x"].attrs
+                assert np.array_equal(x.data, trees[i]["s"]["x"].data)
         for name in ("_present", "s/_present", "s/n_points"):
             assert np.array_equal(got[name][()], f["once"][name][()]), name
         for path in ("_attrs", "s/_attrs", "s/_attrs_present", "_attrs_present",

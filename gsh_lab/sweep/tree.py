@@ -681,16 +681,6 @@ def _patch_column(ds, form: tuple, parts: list) -> None:
         ds[at] = _column_cells(form, local, k)
 
 
-def _write_column(group, name: str, parts: list, n: int, members: int) -> None:
-    """A column of ``n`` rows from ``parts``, ``[(sweep positions, Column)]`` over the
-    chunks that have the attribute (positions: a slice or an index array, one per row of
-    the column's ``have``); ``members``: the number of runs that have the group."""
-    acc = _AttrAcc()
-    for at, c in parts:
-        acc.add(at, c)
-    _create_column(group, name, acc.form(members), parts, n)
-
-
 def _mask(n: int, positions: list) -> np.ndarray:
     mask = np.zeros(n, dtype=np.uint8)
     for at in positions:
@@ -712,19 +702,6 @@ def _positions(rows: np.ndarray, local: np.ndarray, memo: dict):
         out = slice(int(picked[0]), int(picked[-1]) + 1)
     memo[id(local)] = (local, out)
     return out
-
-
-def _write_attr_columns(g, columns: dict, n: int, members: int) -> None:
-    """``columns``: ``{name: [(sweep positions, Column)]}``."""
-    if not columns:
-        return
-    cols_group = g.create_group(ATTRS)
-    for name, have in columns.items():
-        _write_column(cols_group, name, have, n, members)
-        total = sum(len(c.have) for _, c in have)
-        if total < members:
-            g.require_group(ATTRS_PRESENT).create_dataset(
-                name, data=_mask(n, [at for at, _ in have]))
 
 
 def _uniform_ds_attrs(dcs: list):
@@ -1094,9 +1071,9 @@ class PackedColumns:
                     ds.attrs[k] = v
             else:  # never the case for write_result_group's datasets; kept exact anyway
                 extra = f"_dataset_attrs/{name}"  # (a fresh group: see _in_place)
-                _write_attr_columns(g.require_group(extra),
-                                    _by_name([(rows, dc.attrs) for _, dc, rows, _ in d.parts]),
-                                    self.n, d.total)
+                self._sync_attrs(g.require_group(extra), f"{path}/{extra}",
+                                 _by_name([(rows, dc.attrs) for _, dc, rows, _ in d.parts]),
+                                 d.total)
             self._forms[key] = (_data_form(d, width), ds)
         if d.total < members:
             _put_mask(g.require_group(DATA_PRESENT), name,
@@ -1137,13 +1114,15 @@ def _put_mask(g, name: str, values: np.ndarray) -> None:
 
 
 def _by_name(parts: list) -> dict:
-    """``[(the chunk's sweep rows, {name: Column})]`` as ``{name: [(sweep positions,
-    Column)]}``."""
+    """``[(the chunk's sweep rows, {name: Column})]`` as ``{name: _AttrAcc}``."""
     out: dict = {}
     for rows, cols in parts:
         memo: dict = {}
         for name, c in cols.items():
-            out.setdefault(name, []).append((_positions(rows, c.have, memo), c))
+            acc = out.get(name)
+            if acc is None:
+                acc = out[name] = _AttrAcc()
+            acc.add(_positions(rows, c.have, memo), c)
     return out
 
 
