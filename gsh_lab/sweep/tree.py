@@ -547,8 +547,9 @@ def _pack_attrs(dicts: list, have: np.ndarray) -> dict[str, Column]:
     if all(a.keys() == keys for a in dicts):  # the usual case: the same attributes
         return {name: _pack_column([a[name] for a in dicts], have) for name in keys}
     out = {}
+    rows = have.tolist()
     for name in dict.fromkeys(k for a in dicts for k in a):
-        pairs = [(r, a[name]) for r, a in zip(have.tolist(), dicts) if name in a]
+        pairs = [(r, a[name]) for r, a in zip(rows, dicts) if name in a]
         out[name] = _pack_column([v for _, v in pairs], [r for r, _ in pairs])
     return out
 
@@ -1058,9 +1059,8 @@ class PackedColumns:
                 if isinstance(at, slice):
                     ds[at] = d.block(parts, at.start, at.stop, width)
                 else:
-                    rows = d.block([(np.arange(len(at)), *p[1:]) for p in parts], 0,
-                                   len(at), width)
-                    ds[at] = rows
+                    ds[at] = d.block([(np.arange(len(at)), *p[1:]) for p in parts], 0,
+                                     len(at), width)
         else:
             ds = g.create_dataset(name, data=d.block(d.parts, 0, self.n, width))
             attrs = d.attrs()
