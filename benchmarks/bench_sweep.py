@@ -60,7 +60,13 @@ from gsh_lab.sweep.execute import (
     make_plan,
     run_sweep,
 )
-from gsh_lab.sweep.run import atomic_write, chunk_entry_parts, entry_name, execute
+from gsh_lab.sweep.run import (
+    atomic_write,
+    chunk_entry_parts,
+    entry_name,
+    execute,
+    record_task,
+)
 from gsh_lab.sweep.spec import load_sweep
 from gsh_lab.sweep.tree import ChunkRecorder, PackedColumns, encode_image
 
@@ -76,14 +82,14 @@ def calibrate(spec, picks, tmp: Path) -> dict:
     plan = make_plan(spec, "bench_sweep", "packed")
     execute(plan, picks[0])  # warm-up: lazy imports, the parameter cache
     k = len(picks)
-    # packed, as the workers do it: each task's runs recorded column-wise into the
-    # task's recorder, then its columns, pickle and journal entry (the file)
+    # packed, as the workers do it: each task's runs solved, then recorded column-wise
+    # into the task's recorder, then its columns, pickle and journal entry (the file)
     tasks = chunks(list(range(k)), 2)
     outs, names = [], []
     t_entry = 0.0
     for task in tasks:
         recorder = ChunkRecorder()
-        part = [execute(plan, picks[j], recorder) for j in task]
+        part = record_task(plan, [picks[j] for j in task], recorder)
         # numbered 0..k-1: the subset's columns then fill a file of k runs
         recorder.rows[:] = task
         part = [dataclasses.replace(o, index=j) for o, j in zip(part, task)]

@@ -176,9 +176,10 @@ def finish_run(plan: SweepPlan, index: int, status: str, reason: str, result, ti
     return outcome
 
 
-def execute(plan: SweepPlan, index: int, recorder: ChunkRecorder | None = None) -> RunOutcome:
-    """Run ``index`` of the plan; never raises for a bad combination or a breakdown.
-    ``recorder``: see :func:`finish_run`."""
+def solve(plan: SweepPlan, index: int) -> tuple:
+    """Build and solve run ``index`` of the plan; never raises for a bad combination or
+    a breakdown. The arguments of :func:`finish_run` after ``plan`` and ``index``:
+    ``(status, reason, result, times, timing)``."""
     from gsh_lab.lab import RunResult, run_sample
 
     timing = {}
@@ -202,7 +203,25 @@ def execute(plan: SweepPlan, index: int, recorder: ChunkRecorder | None = None) 
     except Exception as exc:  # a safety net: one broken run must not stop the sweep
         status, reason = ERROR, f"{type(exc).__name__}: {exc}"
         result = None
-    return finish_run(plan, index, status, reason, result, times, timing, recorder)
+    return status, reason, result, times, timing
+
+
+def execute(plan: SweepPlan, index: int, recorder: ChunkRecorder | None = None) -> RunOutcome:
+    """Run ``index`` of the plan (:func:`solve`, then :func:`finish_run`); never raises
+    for a bad combination or a breakdown. ``recorder``: see :func:`finish_run`."""
+    return finish_run(plan, index, *solve(plan, index), recorder)
+
+
+def record_task(plan: SweepPlan, indices: list[int], recorder: ChunkRecorder) -> list[RunOutcome]:
+    """The runs ``indices`` (one task) solved, then all recorded into ``recorder``.
+
+    Solving every run first and recording them one after the other keeps each phase's
+    code and data in the CPU's caches from one run to the next (measured with
+    ``benchmarks/bench_sweep_ab.py``: ``docs/sweep.md``). A task holds at most
+    ``MAX_CHUNK`` results at once.
+    """
+    solved = [solve(plan, i) for i in indices]
+    return [finish_run(plan, i, *done, recorder) for i, done in zip(indices, solved)]
 
 
 def execute_chunk(plan: SweepPlan, indices: list[int], journal=None):
@@ -219,7 +238,7 @@ def execute_chunk(plan: SweepPlan, indices: list[int], journal=None):
         return [execute(plan, i) for i in indices]
     cpu = time.process_time()
     recorder = ChunkRecorder()
-    outcomes = [execute(plan, i, recorder) for i in indices]
+    outcomes = record_task(plan, indices, recorder)
     parts = chunk_entry_parts(plan, outcomes, recorder)
     if journal is None:
         return b"".join(parts)
