@@ -544,6 +544,17 @@ def test_read_run_refuses_a_newer_format(mixed, tmp_path):
     assert read_run(packed, 2).attrs["run_index"] == 2  # the same file at version 3: read
 
 
+def test_a_task_built_solved_and_recorded_in_passes_equals_run_by_run(mixed, tmp_path):
+    """One task of all three runs (invalid, breakdown, ok): built, solved and recorded
+    pass by pass (record_task), it gives the runs that execute() gives one by one (the
+    per-run layout's path)."""
+    sweep, per_run, _ = mixed
+    one_task = tmp_path / "one_task.h5"
+    report = run_sweep(load_sweep(sweep), one_task, workers=1, layout="packed", chunk_size=3)
+    assert report.counts == {"invalid": 1, "breakdown": 1, "ok": 1}
+    assert same_runs(per_run, one_task) == 3
+
+
 def test_packed_layout_is_column_wise(mixed):
     _, per_run, packed = mixed
     with h5py.File(per_run) as f:

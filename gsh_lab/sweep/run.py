@@ -176,18 +176,29 @@ def finish_run(plan: SweepPlan, index: int, status: str, reason: str, result, ti
     return outcome
 
 
-def solve(plan: SweepPlan, index: int) -> tuple:
-    """Build and solve run ``index`` of the plan; never raises for a bad combination or
-    a breakdown. The arguments of :func:`finish_run` after ``plan`` and ``index``:
-    ``(status, reason, result, times, timing)``."""
-    from gsh_lab.lab import RunResult, run_sample
-
-    timing = {}
+def build(plan: SweepPlan, index: int) -> tuple:
+    """Build run ``index``'s scene: ``(scene, timing)``, or ``((status, reason), timing)``
+    if it cannot be built (the first part of :func:`solve`)."""
     t0 = time.perf_counter()
-    result, status, reason, times = None, OK, "", []
     try:
         scene = build_run(plan, index)
-        timing["build"] = time.perf_counter() - t0
+    except InputError as exc:
+        return (INVALID, exc.one_line()), {}
+    except Exception as exc:  # a safety net: one broken run must not stop the sweep
+        return (ERROR, f"{type(exc).__name__}: {exc}"), {}
+    return scene, {"build": time.perf_counter() - t0}
+
+
+def solve_built(built: tuple) -> tuple:
+    """Solve a scene from :func:`build`: the arguments of :func:`finish_run` after
+    ``plan`` and ``index``, ``(status, reason, result, times, timing)``."""
+    from gsh_lab.lab import RunResult, run_sample
+
+    scene, timing = built
+    if isinstance(scene, tuple):
+        return scene[0], scene[1], None, [], timing
+    result, status, reason, times = None, OK, "", []
+    try:
         t1 = time.perf_counter()
         samples = []
         for sample_plan in scene.samples:
@@ -206,6 +217,13 @@ def solve(plan: SweepPlan, index: int) -> tuple:
     return status, reason, result, times, timing
 
 
+def solve(plan: SweepPlan, index: int) -> tuple:
+    """Build and solve run ``index`` of the plan; never raises for a bad combination or
+    a breakdown. The arguments of :func:`finish_run` after ``plan`` and ``index``:
+    ``(status, reason, result, times, timing)``."""
+    return solve_built(build(plan, index))
+
+
 def execute(plan: SweepPlan, index: int, recorder: ChunkRecorder | None = None) -> RunOutcome:
     """Run ``index`` of the plan (:func:`solve`, then :func:`finish_run`); never raises
     for a bad combination or a breakdown. ``recorder``: see :func:`finish_run`."""
@@ -213,14 +231,17 @@ def execute(plan: SweepPlan, index: int, recorder: ChunkRecorder | None = None) 
 
 
 def record_task(plan: SweepPlan, indices: list[int], recorder: ChunkRecorder) -> list[RunOutcome]:
-    """The runs ``indices`` (one task) solved, then all recorded into ``recorder``.
+    """The runs ``indices`` (one task) in three passes: every scene built, then every
+    one solved, then every run recorded into ``recorder``.
 
-    Solving every run first and recording them one after the other keeps each phase's
-    code and data in the CPU's caches from one run to the next (measured with
+    Each pass keeps its code and data in the CPU's caches from one run to the next;
+    building, solving and recording each run in turn costs more (measured with
     ``benchmarks/bench_sweep_ab.py``: ``docs/sweep.md``). A task holds at most
-    ``MAX_CHUNK`` results at once.
+    ``MAX_CHUNK`` scenes and results at once.
     """
-    solved = [solve(plan, i) for i in indices]
+    built = [build(plan, i) for i in indices]
+    solved = [solve_built(b) for b in built]
+    del built
     return [finish_run(plan, i, *done, recorder) for i, done in zip(indices, solved)]
 
 
