@@ -79,3 +79,35 @@ def generator_digest(generator: str) -> str:
     h = hashlib.sha256((tools / generator).read_bytes())
     h.update((tools / "_codegen.py").read_bytes())
     return h.hexdigest()
+
+
+#: a 3-run sweep of the shipped drained triaxial: run 0000 invalid (e = 1.2 lies outside set
+#: I's elastic window), 0001 breaks down (100 kPa), 0002 completes
+MIXED_SWEEP = """\
+protocol: drained_triaxial
+samples: [dense]
+set:
+  solver.rtol: 1e-3
+  stages[0].until[0].rises_to: 25 %
+design: list
+vary:
+  samples.dense.density.void_ratio: [1.2, 0.8, 0.8]
+  samples.dense.stress.isotropic: [500 kPa, 100 kPa, 500 kPa]
+  stages[0].output.points: [11, 7, 11]
+"""
+
+
+@pytest.fixture(scope="session")
+def mixed_sweep_files(tmp_path_factory):
+    """``{layout: path}``: :data:`MIXED_SWEEP` run into a sweep file of each layout."""
+    from gsh_lab.sweep import load_sweep, run_sweep
+
+    d = tmp_path_factory.mktemp("mixed_sweep")
+    (d / "mixed.yaml").write_text(MIXED_SWEEP)
+    spec = load_sweep(d / "mixed.yaml")
+    out = {}
+    for layout in ("per-run", "packed"):
+        out[layout] = d / f"{layout}.h5"
+        report = run_sweep(spec, out[layout], workers=1, layout=layout)
+        assert report.counts == {"invalid": 1, "breakdown": 1, "ok": 1}
+    return out

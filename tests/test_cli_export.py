@@ -136,3 +136,39 @@ def test_bad_input_one_line_exit_2(tmp_path, content, expected):
 def test_missing_output_folder(result_file, tmp_path):
     res = _export(result_file, "--csv", tmp_path / "no" / "r.csv")
     assert res.exit_code == 2 and "does not exist" in res.output
+
+
+@pytest.mark.parametrize("layout", ["per-run", "packed"])
+def test_a_sweep_run_round_trips_its_values(mixed_sweep_files, tmp_path, layout):
+    from gsh_lab.sweep import read_run
+
+    out = tmp_path / "run.csv"
+    res = _export(mixed_sweep_files[layout], "--run", "1", "--csv", out)
+    assert res.exit_code == 0, res.output
+    comments, header, rows = _read_csv(out)
+    assert comments[0].startswith(f"# gsh-lab export {__version__} of {layout}.h5, sweep run 0001 ")
+    assert "# protocol: drained_triaxial (drained_triaxial.yaml)" in comments
+    assert any(c.startswith("# parameters (SI): ") and "B0=" in c for c in comments)
+    assert any(c.startswith("# stage dense/00_shear: stopped") for c in comments)  # broke down
+    run = read_run(mixed_sweep_files[layout], 1).result()
+    stages = {("dense", name): {k: v for k, v in data.items() if np.ndim(v) == 1}
+              for name, _, data in run["dense"]}
+    _compare(header, rows, stages)
+    assert len(rows) == 7  # the run's own 7 output points
+
+
+def test_the_two_layouts_export_the_same_rows(mixed_sweep_files, tmp_path):
+    tables = []
+    for layout in ("per-run", "packed"):
+        out = tmp_path / f"{layout}.csv"
+        assert _export(mixed_sweep_files[layout], "--run", "0002", "--csv", out).exit_code == 0
+        tables.append(_read_csv(out)[1:])
+    assert tables[0] == tables[1]
+
+
+def test_a_sweep_file_without_run_is_refused(mixed_sweep_files, tmp_path):
+    res = _export(mixed_sweep_files["packed"], "--csv", tmp_path / "o.csv")
+    assert res.exit_code == 2
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "a sweep file of 3 runs: name the run with --run ID" in lines[0]
+    assert list(tmp_path.iterdir()) == []

@@ -201,3 +201,53 @@ def test_shear_kind_refuses_a_result_without_gamma_xy(result_file):
     assert rplot.auto_kind(runs)[0] != "shear"
     with pytest.raises(ValueError, match="needs a simple-shear result"):
         rplot._panels("shear", runs)
+
+
+# --- one run of a sweep file (--run) ----------------------------------------------------------
+
+@pytest.mark.parametrize("layout", ["per-run", "packed"])
+def test_a_sweep_run_plots_by_id_or_index(mixed_sweep_files, tmp_path, layout):
+    from gsh_lab.cli.plot import read_result_file
+    from gsh_lab.sweep import read_run
+
+    sweep = tmp_path / "s.h5"
+    sweep.write_bytes(mixed_sweep_files[layout].read_bytes())
+    for run in ("2", "0002"):
+        runs, info = read_result_file(sweep, run)
+        assert info["run_id"] == "0002" and info["protocol_name"] == "drained_triaxial"
+        assert info["set_name"] == "I" and info["level"] == "hypoplastic"
+        expected = read_run(sweep, 2).result()
+        ((name, _, data),) = runs["dense"]
+        ((name_b, _, data_b),) = expected["dense"]
+        assert name == name_b and data.keys() == data_b.keys()
+        assert all(np.array_equal(data[k], data_b[k]) for k in data)
+    res = _plot(sweep, "--run", "2")
+    assert res.exit_code == 0, res.output
+    png = tmp_path / "s_run0002.png"
+    assert png.read_bytes()[:8] == PNG_MAGIC
+    # the run that broke down draws too, its stage marked as for a result file
+    res = _plot(sweep, "--run", "0001", "-o", tmp_path / "b.png")
+    assert res.exit_code == 0 and (tmp_path / "b.png").read_bytes()[:8] == PNG_MAGIC
+
+
+@pytest.mark.parametrize("args, expected", [
+    ((), "s.h5: a sweep file of 3 runs: name the run with --run ID"),
+    (("--run", "7"), "s.h5: --run: no run '7' in the sweep: its runs are 0000 to 0002"),
+    (("--run", "x1"), "no run 'x1' in the sweep"),
+    (("--run", "0"), "s.h5: --run: run 0000 has no result (invalid: "),
+])
+def test_a_sweep_file_needs_a_run_that_has_a_result(mixed_sweep_files, tmp_path, args,
+                                                    expected):
+    sweep = tmp_path / "s.h5"
+    sweep.write_bytes(mixed_sweep_files["packed"].read_bytes())
+    res = _plot(sweep, *args)
+    _one_line_error(res, expected)
+    if args == ("--run", "0"):
+        assert "outside the elastic window" in res.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.h5"]
+
+
+def test_run_option_refused_for_a_result_file(result_file, tmp_path):
+    _one_line_error(_plot(result_file, "--run", "1", "-o", tmp_path / "o.png"),
+                    "--run: only a sweep file (gsh-lab sweep) has runs to choose from")
+    assert list(tmp_path.iterdir()) == []

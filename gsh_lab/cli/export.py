@@ -11,6 +11,7 @@ from gsh_lab.cli.options import (
     fail_input,
     handles_input_errors,
     overwrite_option,
+    run_option,
 )
 
 
@@ -20,10 +21,12 @@ from gsh_lab.cli.options import (
               metavar="OUT.csv|FOLDER",
               help="A .csv file (every sample and stage in one table) or a folder (one "
                    "<sample>__<NN>_<stage>.csv per sample and stage).")
+@run_option
 @overwrite_option
 @handles_input_errors
-def export(result, csv_out, overwrite):
-    """Flatten RESULT.h5 to CSV: one row per output point.
+def export(result, csv_out, run_id, overwrite):
+    """Flatten RESULT.h5 to CSV: one row per output point (a sweep file: the run
+    named with --run).
 
     Columns: sample, stage, then every scalar variable with its unit in the
     header ("p [Pa]"), SI and compression-positive; a '#' comment block on top
@@ -33,7 +36,7 @@ def export(result, csv_out, overwrite):
     from gsh_lab.cli.plot import read_result_file
     from gsh_lab.result.export import csv_targets, export_csv
 
-    runs, _ = read_result_file(result)
+    runs, info = read_result_file(result, run_id)
     if csv_out.suffix.lower() == ".csv":
         if csv_out.is_dir():
             fail_input(f"{csv_out}: is a folder; name a .csv file or a folder without .csv")
@@ -46,5 +49,5 @@ def export(result, csv_out, overwrite):
         for target in csv_targets(runs, csv_out):
             if target.exists() and not overwrite:
                 fail_input(f"{target}: CSV exists; pass --overwrite to replace it")
-    written = export_csv(result, csv_out)
+    written = export_csv(result, csv_out, runs, info)
     click.echo(f"wrote {len(written)} CSV file(s): " + ", ".join(str(p) for p in written))

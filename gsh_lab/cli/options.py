@@ -76,3 +76,7 @@ def check_output_path(path, overwrite: bool, what: str = "output") -> None:
 
 
 overwrite_option = click.option("--overwrite", is_flag=True, help="Replace existing output files.")
+run_option = click.option(
+    "--run", "run_id", default=None, metavar="ID",
+    help="For a sweep file (gsh-lab sweep): the run to read, by its id (0042) or index (42).",
+)

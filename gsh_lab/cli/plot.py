@@ -6,14 +6,21 @@ from pathlib import Path
 
 import click
 
-from gsh_lab.cli.options import check_output_path, handles_input_errors, overwrite_option
+from gsh_lab.cli.options import (
+    check_output_path,
+    handles_input_errors,
+    overwrite_option,
+    run_option,
+)
 from gsh_lab.errors import InputError
 
 _KINDS = ("auto", "triaxial", "stress-path", "cyclic", "creep", "time", "shear")
 
 
-def read_result_file(path: Path) -> tuple[dict, dict]:
-    """``(runs, provenance)`` of a result file; a missing or foreign file is an InputError."""
+def read_result_file(path: Path, run_id: str | None = None) -> tuple[dict, dict]:
+    """``(runs, provenance)`` of a result file, or of the run ``run_id`` (``--run``) of a
+    sweep file; a missing or foreign file, a sweep file without ``--run``, an unknown
+    run or one without a result is an InputError."""
     if not path.exists():
         raise InputError("no such file", str(path))
     if path.is_dir():
@@ -23,7 +30,29 @@ def read_result_file(path: Path) -> tuple[dict, dict]:
     if not h5py.is_hdf5(path):
         raise InputError("not an HDF5 file (expected a gsh-lab result file)", str(path))
     from gsh_lab.result.plot import read_runs
+    from gsh_lab.sweep.execute import SWEEP_FORMAT
 
+    try:
+        with h5py.File(path, "r") as f:
+            fmt, n_runs = f.attrs.get("format"), f.attrs.get("n_runs")
+    except OSError as exc:
+        raise InputError(f"not a readable HDF5 file ({exc})", str(path)) from None
+    if fmt == SWEEP_FORMAT:
+        if run_id is None:
+            raise InputError(f"a sweep file of {n_runs} runs: name the run with --run ID "
+                             "(e.g. --run 0; the summary table lists them)", str(path))
+        from gsh_lab.sweep import read_run_result
+
+        try:
+            return read_run_result(path, run_id)
+        except KeyError as exc:
+            raise InputError(str(exc.args[0]), str(path), "--run") from None
+        except (ValueError, OSError) as exc:
+            raise InputError(str(exc), str(path), "--run") from None
+    if run_id is not None:
+        raise InputError("only a sweep file (gsh-lab sweep) has runs to choose from; this is a "
+                         "result file",
+                         str(path), "--run")
     try:
         return read_runs(path)
     except (ValueError, KeyError, OSError) as exc:
@@ -57,23 +86,26 @@ def check_variable(name: str, runs: dict, option: str) -> None:
 @click.option("--logx", is_flag=True, help="Log x axis (with --y).")
 @click.option("--logy", is_flag=True, help="Log y axis (with --y).")
 @click.option("--title", default=None, help="Figure title (default: protocol, set, level).")
+@run_option
 @overwrite_option
 @handles_input_errors
-def plot(result, output, kind, x, y, logx, logy, title, overwrite):
-    """Draw the standard soil-mechanics plots of RESULT.h5 (written by gsh-lab run).
+def plot(result, output, kind, x, y, logx, logy, title, run_id, overwrite):
+    """Draw the standard soil-mechanics plots of RESULT.h5 (written by gsh-lab run,
+    or one run of a gsh-lab sweep file with --run).
 
     Every sample is overlaid; a stage that did not complete is marked with a
     cross at its last point, its status in the legend and its reason in a
     footnote. Strains in %, stresses in kPa, compression-positive.
     """
-    runs, info = read_result_file(result)
+    runs, info = read_result_file(result, run_id)
     if x is not None and y is None:
         raise InputError("--x needs --y (the variable to plot against it)", "command line", "--x")
     if y is not None:
         check_variable(y, runs, "--y")
         check_variable(x or "time", runs, "--x")
     if output is None:
-        output = result.with_suffix(".png")
+        output = result.with_name(result.stem + (f"_run{info['run_id']}" if info.get("run_id")
+                                                 else "") + ".png")
     if output.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise InputError("needs a .png, .pdf or .svg file name", str(output))
     check_output_path(output, overwrite, "plot")

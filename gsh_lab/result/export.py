@@ -45,10 +45,17 @@ def provenance(result_path: str | Path) -> dict:
     import h5py
 
     with h5py.File(result_path, "r") as f:
-        top = dict(f.attrs)
-        par = dict(f["parameters"].attrs) if "parameters" in f else {}
-        mod = dict(f["model"].attrs) if "model" in f else {}
-        sol = dict(f["solver"].attrs) if "solver" in f else {}
+        return provenance_of(f)
+
+
+def provenance_of(root, run_id: str = "") -> dict:
+    """:func:`provenance` of an open result group: the root of a result file, or a run of a
+    sweep file (an ``h5py`` group or the :class:`~gsh_lab.sweep.tree.Node` that
+    ``gsh_lab.sweep.read_run`` gives; ``run_id``: its id, kept as ``info['run_id']``)."""
+    top = dict(root.attrs)
+    par = dict(root["parameters"].attrs) if "parameters" in root else {}
+    mod = dict(root["model"].attrs) if "model" in root else {}
+    sol = dict(root["solver"].attrs) if "solver" in root else {}
     try:
         units = json.loads(par.get("units", "{}"))
     except ValueError:
@@ -74,6 +81,7 @@ def provenance(result_path: str | Path) -> dict:
         "level": str(mod.get("level", "")),
         "level_reason": str(mod.get("level_reason", "")),
         "solver": {k: (v.item() if hasattr(v, "item") else v) for k, v in sol.items()},
+        "run_id": str(run_id),
     }
 
 
@@ -92,7 +100,8 @@ def header_lines(info: dict, runs: dict, result_path) -> list[str]:
                        for k, (v, u) in info["parameters"].items())
     solver = ", ".join(f"{k}={v}" for k, v in sorted(info["solver"].items()))
     lines = [
-        f"gsh-lab export {__version__} of {Path(result_path).name} "
+        f"gsh-lab export {__version__} of {Path(result_path).name}"
+        + (f", sweep run {info['run_id']}" if info.get("run_id") else "") + " "
         f"(written by gsh-lab {info['gsh_lab_version']} at {info['created']})",
         f"protocol: {info['protocol_name']} ({info['protocol_file']})",
         f"parameter set: {info['set_name']} ({info['set_source']}) {info['set_title']}".rstrip(),
@@ -146,17 +155,23 @@ def csv_targets(runs: dict, out: str | Path) -> list[Path]:
             for name, _, data in stages if len(data.get("time", ()))]
 
 
-def export_csv(result_path: str | Path, out: str | Path) -> list[Path]:
+def export_csv(result_path: str | Path, out: str | Path, runs: dict | None = None,
+               info: dict | None = None) -> list[Path]:
     """Write the CSV(s) of a result file; returns the paths written.
 
     ``out`` ending in ``.csv``: one file, every sample and stage. Otherwise a
     folder (created if missing), one file per sample and stage. Existing
-    files are replaced (the CLI refuses that without ``--overwrite``).
+    files are replaced (the CLI refuses that without ``--overwrite``). ``runs`` and
+    ``info`` (:func:`gsh_lab.result.hdf5.read_result` and :func:`provenance` of the
+    result): given, they are used instead of reading ``result_path`` (e.g. one run of a
+    sweep file).
     """
     from gsh_lab.result.hdf5 import read_result
 
-    runs = read_result(result_path)
-    info = provenance(result_path)
+    if runs is None:
+        runs = read_result(result_path)
+    if info is None:
+        info = provenance(result_path)
     header = header_lines(info, runs, result_path)
     columns = scalar_columns(runs)
     out = Path(out)

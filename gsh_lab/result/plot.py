@@ -444,8 +444,9 @@ def _footnote(fig, notes: list[str], extra: list[str] = ()) -> None:
 def _title(info: dict, kind: str, title: str | None) -> str:
     if title:
         return title
+    run = f", sweep run {info['run_id']}" if info.get("run_id") else ""
     return (f"{info.get('protocol_name', '?')} (parameter set {info.get('set_name', '?')}, "
-            f"{info.get('level', '?')} level) -- {kind}")
+            f"{info.get('level', '?')} level{run}) -- {kind}")
 
 
 def plot_result(result_path: str | Path, png_path: str | Path, kind: str = "auto",

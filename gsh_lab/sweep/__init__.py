@@ -18,8 +18,14 @@ Library use::
 See ``docs/sweep.md``.
 """
 
-from gsh_lab.sweep.execute import SweepInterrupted, read_run, read_summary, run_sweep
+from gsh_lab.sweep.execute import (
+    SweepInterrupted,
+    read_run,
+    read_run_result,
+    read_summary,
+    run_sweep,
+)
 from gsh_lab.sweep.spec import load_sweep, parse_sweep_data
 
-__all__ = ["SweepInterrupted", "load_sweep", "parse_sweep_data", "read_run", "read_summary",
-           "run_sweep"]
+__all__ = ["SweepInterrupted", "load_sweep", "parse_sweep_data", "read_run", "read_run_result",
+           "read_summary", "run_sweep"]

@@ -68,7 +68,7 @@ from gsh_lab.sweep.run import (
     read_chunk_entry,
     warm_up,
 )
-from gsh_lab.sweep.spec import SweepSpec, parse_value_quantity
+from gsh_lab.sweep.spec import SweepSpec, parse_value_quantity, run_id_for
 from gsh_lab.sweep.tree import ChunkColumns, Node, PackedColumns, read_packed, read_tree
 
 SWEEP_FORMAT = "gsh-lab sweep"
@@ -686,9 +686,8 @@ def read_run(source, run_id: str | int) -> Node:
                          f"({__version__}) reads versions up to {SWEEP_FORMAT_VERSION}")
     layout = f.attrs.get("layout", PER_RUN)
     if layout == PER_RUN:
-        if isinstance(run_id, int):  # run ids: the index with SweepSpec.run_id's width
-            width = max(4, len(str(int(f.attrs["n_runs"]) - 1)))
-            run_id = f"{run_id:0{width}d}"
+        if isinstance(run_id, int):
+            run_id = run_id_for(run_id, int(f.attrs["n_runs"]))
         if run_id not in f["runs"]:
             raise KeyError(f"no run {run_id!r} in {f.filename}")
         return read_tree(f["runs"][run_id])
@@ -703,6 +702,40 @@ def read_run(source, run_id: str | int) -> Node:
             raise KeyError(f"no run {run_id!r} in {f.filename}")
         row = int(found[0])
     return read_packed(packed, row)
+
+
+def read_run_result(path: str | Path, run: str) -> tuple[dict, dict]:
+    """One run of the sweep file ``path`` as ``(runs, info)``: what
+    :func:`gsh_lab.result.hdf5.read_result` and :func:`gsh_lab.result.export.provenance`
+    give for a result file (``gsh-lab plot`` and ``gsh-lab export`` of a sweep run).
+
+    ``run``: the run id (``'0042'``) or, if no run has that id, its index (``'42'``).
+    Raises ``KeyError`` for an unknown run (the message names the ids there are) and
+    ``ValueError`` for a run without a result (``invalid`` or ``error``: the message gives
+    its status and reason) or a file that is not a sweep file.
+    """
+    import h5py
+
+    from gsh_lab.result.export import provenance_of
+
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("format") != SWEEP_FORMAT:
+            raise ValueError(f"{path}: not a gsh-lab sweep file")
+        n = int(f.attrs["n_runs"])
+        try:
+            node = read_run(f, str(run))
+        except KeyError:
+            if not (str(run).isdigit() and int(run) < n):
+                first, last = run_id_for(0, n), run_id_for(n - 1, n)
+                raise KeyError(f"no run {run!r} in the sweep: its runs are {first} to {last} "
+                               f"(or their index, 0 to {n - 1})") from None
+            node = read_run(f, int(run))
+    run_id = str(node.attrs["run_id"])
+    runs = node.result()
+    if not runs:
+        raise ValueError(f"run {run_id} has no result ({node.attrs.get('sweep_status', '?')}: "
+                         f"{node.attrs.get('sweep_reason', '')})")
+    return runs, provenance_of(node, run_id)
 
 
 def read_summary(path: str | Path) -> dict[str, np.ndarray]:

@@ -231,6 +231,12 @@ class Variable:
         return [self.low.text(v) for v in self.from_unit(u)]
 
 
+def run_id_for(index: int, n_runs: int) -> str:
+    """Run ``index``'s id in a sweep of ``n_runs`` runs: the index with at least 4 digits,
+    as many as the last index has (``0042``)."""
+    return f"{index:0{max(4, len(str(n_runs - 1)))}d}"
+
+
 @dataclass(frozen=True)
 class SweepSpec:
     name: str
@@ -254,8 +260,8 @@ class SweepSpec:
         return [v.key for v in self.variables]
 
     def run_id(self, index: int) -> str:
-        width = max(4, len(str(self.n_runs - 1)))
-        return f"{index:0{width}d}"
+        """Run ``index``'s id (:func:`run_id_for`)."""
+        return run_id_for(index, self.n_runs)
 
     def design_values(self) -> list[dict[str, Any]]:
         """Every run's values ``{key: protocol value}``, in run order (deterministic)."""
