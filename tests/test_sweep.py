@@ -595,6 +595,96 @@ def test_packed_layout_is_column_wise(mixed):
         assert list(f["packed/_attrs_present/format"][()]) == [0, 1, 1]
 
 
+def test_datasets_that_copy_another_are_virtual_datasets_of_it(mixed):
+    """In fixed principal axes sigma_zz is sigma_a, eps_xx is eps_r, ...: each such copy is
+    stored as an HDF5 virtual dataset of the first one (the stress and strain tensors'
+    diagonals of three of them), which reads back bit for bit as the run recorded it."""
+    _, per_run, packed = mixed
+    with h5py.File(packed) as f:
+        st = f["packed/runs/dense/stages/00_shear"]
+        virtual = {k: [(m.dset_name.rsplit("/", 1)[1]) for m in st[k].virtual_sources()]
+                   for k in st if isinstance(st[k], h5py.Dataset) and st[k].is_virtual}
+        assert all(m.file_name == "." for k in virtual for m in st[k].virtual_sources())
+        classes = [{"eps_xx", "eps_yy", "eps_r"}, {"eps_zz", "eps_a", "eps_device"},
+                   {"sigma_xx", "sigma_yy", "sigma_r"}, {"sigma_zz", "sigma_a"}]
+        scalars = {k: v[0] for k, v in virtual.items() if len(v) == 1}
+        # in each class of copies one is stored (which: the recorded order), the rest
+        # are virtual datasets of it
+        assert len(scalars) == sum(len(c) - 1 for c in classes) == 7
+        for k, src in scalars.items():
+            assert any(k in c and src in c for c in classes), (k, src)
+        assert set(virtual) - set(scalars) == {"stress", "strain"}
+        for k, sources in virtual.items():
+            got = st[k][()]
+            if k in ("stress", "strain"):
+                assert st[k].attrs["_packed"] == "diagonal" and got.shape == (3, 11, 3)
+                for j, src in enumerate(sources):
+                    assert np.array_equal(got[..., j], st[src][()], equal_nan=True)
+            else:
+                assert not st[sources[0]].is_virtual
+                assert np.array_equal(got.view(np.uint64), st[sources[0]][()].view(np.uint64))
+        assert not any(st[k].is_virtual for k in ("q", "p", "elastic_strain", "time"))
+    assert same_runs(per_run, packed) == 3
+
+
+def _copy_tree(i: int):
+    """Run ``i``: ``b`` a copy of ``a`` in every run; ``c`` one except in run 3; ``m``
+    equal to ``a`` but for a -0.0; a diagonal tensor ``t`` of (a, a, b), and ``u`` whose
+    third component copies nothing."""
+    from gsh_lab.sweep.tree import Node
+
+    n = Node()
+    st = n.create_group("s")
+    a = np.arange(3.0) + i
+    a[0] = 0.0
+    st.create_dataset("a", data=a).attrs["units"] = "Pa"
+    st.create_dataset("b", data=a.copy()).attrs["units"] = "Pa"
+    st.create_dataset("c", data=a + (0.5 if i == 3 else 0.0)).attrs["units"] = "Pa"
+    m = a.copy()
+    m[0] = -0.0
+    st.create_dataset("m", data=m).attrs["units"] = "Pa"
+    from gsh_lab.models.element import diagonal_tensors
+
+    st.create_dataset("t", data=diagonal_tensors(np.stack([a, a, a], axis=1)))
+    st.create_dataset("u", data=diagonal_tensors(np.stack([a, a, a + 7.0], axis=1)))
+    return n
+
+
+@pytest.mark.parametrize("parts, copies", [
+    (([0, 1], [4, 5], [2]), {"b", "c", "t"}),  # c is a copy in these runs
+    (([0, 1], [2, 3], [4, 5]), {"b", "t"}),  # ... not in run 3
+])
+def test_packed_copies_are_virtual_only_while_they_copy(tmp_path, parts, copies):
+    """A dataset is a virtual dataset of another only if it is a bitwise copy of it in
+    every run (-0.0 is not +0.0); its chunks' blocks are pickled once (a scalar copy) or
+    not at all (a tensor of copies: put together again when read)."""
+    import pickle
+
+    from gsh_lab.sweep.tree import read_packed, read_tree, write_chunks, write_tree
+
+    trees = [_copy_tree(i) for i in range(6)]
+    columns = _chunk_columns(trees, parts)
+    gc = columns[0].groups["s"]
+    assert gc.data["b"].same_as == "a" and gc.data["b"].data is gc.data["a"].data
+    assert gc.data["t"].same_as == ("a", "a", "a") and gc.data["m"].same_as is None
+    assert gc.data["u"].same_as is None
+    lean = len(pickle.dumps(gc, protocol=5))
+    gc.data["t"].same_as = None
+    assert len(pickle.dumps(gc, protocol=5)) - lean >= gc.data["t"].data.nbytes
+    gc.data["t"].same_as = ("a", "a", "a")
+    runs = sorted(i for p in parts for i in p)
+    with h5py.File(tmp_path / "c.h5", "w") as f:
+        write_chunks(f.create_group("p"), 6, columns)
+        for i, t in enumerate(trees):
+            write_tree(f.create_group(f"r{i}"), t)
+    with h5py.File(tmp_path / "c.h5") as f:
+        s = f["p/s"]
+        assert {k for k in "abcmtu" if s[k].is_virtual} == copies
+        assert s["t"].attrs["_packed"] == "diagonal" and s["b"].attrs["units"] == "Pa"
+        for i in runs:
+            assert read_packed(f["p"], i) == read_tree(f[f"r{i}"]), i
+
+
 def test_packed_resume_after_interruption_equals_uninterrupted(mixed, tmp_path):
     sweep, per_run, _ = mixed
     out = tmp_path / "r.h5"
@@ -857,6 +947,7 @@ def _chunk_columns(trees, parts):
     (_units_tree, ([0, 2], [1, 3]), 1, False),  # dataset attributes differ between runs
     (_units_tree, ([0, 1], [2, 3]), 1, False),  # ... from the second chunk on
     (_odd_tree, ([3, 4], [0, 1], [3, 5]), 2, False),  # run 3 twice
+    (_copy_tree, ([0, 1], [2, 3], [4, 5]), 1, True),  # a copy, not one from run 3 on
 ])
 def test_packed_draft_then_completed_equals_written_at_once(tmp_path, make, parts, split,
                                                             in_place):

@@ -292,8 +292,9 @@ def atomic_write(path: Path, parts) -> None:
     write(path, parts)
 
 
-#: a packed journal entry (version 3) starts with these bytes
-ENTRY_MAGIC = b"gsh-lab sweep chunk 3\n"
+#: a packed journal entry (version 4: copies of other datasets marked, see
+#: ``gsh_lab.sweep.tree._mark_copies``) starts with these bytes
+ENTRY_MAGIC = b"gsh-lab sweep chunk 4\n"
 _ALIGN = 64  # out-of-band buffers start at multiples of this (aligned numpy views)
 _IN_BAND = 4096  # arrays smaller than this many bytes stay inside the pickle
 

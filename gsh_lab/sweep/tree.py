@@ -38,12 +38,15 @@ e.g. ``parameters``, ``runs/dense``, ``runs/dense/stages/00_shear``)::
                                   the run's n_points NaN; attrs: d's attributes; a
                                   (3, 3) tensor with off-diagonal +0.0 in every run:
                                   (R, N_max, 3), its diagonals (attr _packed =
-                                  'diagonal')
+                                  'diagonal'); a bitwise copy of another dataset of G
+                                  in every run (a tensor's diagonal: of three): an
+                                  HDF5 virtual dataset of it (:func:`_mark_copies`)
     /packed/G/_data_present/<d>   (R) uint8, only if some runs having G lack d
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
@@ -356,6 +359,11 @@ class DataColumn:
     #: ``data`` holds the diagonals ``(len(have), width, 3)`` of tensors ``(3, 3)`` whose
     #: off-diagonal components are all zero (fixed principal axes)
     diagonal: bool = False
+    #: ``data`` is a bitwise copy of another dataset of the group in every row (the same
+    #: runs): its name (``data`` is then that dataset's array, the same object); for a
+    #: diagonal tensor, the names of the three datasets its components are copies of
+    #: (:func:`_mark_copies`). The file stores such a dataset as a virtual dataset of them.
+    same_as: str | tuple | None = None
 
 
 #: the flat indices of a 3x3 tensor's off-diagonal components
@@ -380,6 +388,22 @@ class GroupColumns:
     attrs: dict
     n_points: np.ndarray | None
     data: dict
+
+    def __getstate__(self):
+        """Pickled without the blocks of the diagonal tensors that are copies of three
+        datasets of the group (:func:`_mark_copies`): :meth:`__setstate__` puts them
+        together again from those (a scalar copy is the same array as its original,
+        which pickle writes once)."""
+        data = {name: (dataclasses.replace(dc, data=None) if isinstance(dc.same_as, tuple)
+                       else dc) for name, dc in self.data.items()}
+        return self.present, self.attrs, self.n_points, data
+
+    def __setstate__(self, state) -> None:
+        self.present, self.attrs, self.n_points, data = state
+        for dc in data.values():
+            if dc.data is None:
+                dc.data = np.stack([data[src].data for src in dc.same_as], axis=-1)
+        self.data = data
 
 
 @dataclass
@@ -525,8 +549,54 @@ class ChunkRecorder:
                     data[name] = DataColumn(have, block,
                                             _pack_attrs([e[2] for e in entries], have),
                                             diagonal)
+                _mark_copies(data)
             groups[path] = GroupColumns(local, attrs, n_points, data)
         return ChunkColumns(np.asarray(self.rows, dtype=np.int64), groups)
+
+
+def _bits(a: np.ndarray) -> np.ndarray:
+    return a.view(np.uint64)
+
+
+def _mark_copies(data: dict) -> None:
+    """Mark the datasets of one group of a chunk (``{name: DataColumn}``, in place) that
+    are bitwise copies of another (in fixed principal axes ``sigma_zz`` is ``sigma_a``,
+    ``eps_xx`` is ``eps_r``, the stress tensor's diagonal is ``(sigma_r, sigma_r,
+    sigma_a)``): a float dataset ``(k, width)`` equal, bit for bit and in the same runs,
+    to an earlier one takes that one's array (pickled once) and its name as ``same_as``;
+    a diagonal tensor whose three components each equal such a dataset gets their names.
+    ``-0.0`` and ``+0.0``, or two NaNs of different bits, differ."""
+    buckets: dict = {}  # (shape, the middle point of every run) -> names of originals
+
+    def original(block: np.ndarray, have: np.ndarray):
+        for other in buckets.get((block.shape, block[:, block.shape[1] // 2].tobytes()), ()):
+            o = data[other]
+            if (o.have is have or np.array_equal(o.have, have)) and np.array_equal(
+                    _bits(o.data), _bits(block)):
+                return other
+        return None
+
+    for name, dc in data.items():
+        b = dc.data
+        if dc.diagonal or b.dtype != np.float64 or b.ndim != 2 or b.shape[1] == 0:
+            continue
+        found = original(b, dc.have)
+        if found is None:
+            buckets.setdefault((b.shape, b[:, b.shape[1] // 2].tobytes()), []).append(name)
+        else:
+            data[name] = DataColumn(dc.have, data[found].data, dc.attrs, False, found)
+    for name, dc in data.items():
+        b = dc.data
+        if not dc.diagonal or b.dtype != np.float64 or b.shape[1] == 0:
+            continue
+        sources = []
+        for j in range(3):
+            found = original(b[:, :, j], dc.have)
+            if found is None:
+                break
+            sources.append(found)
+        else:
+            data[name] = DataColumn(dc.have, b, dc.attrs, True, tuple(sources))
 
 
 def _pack_attrs(dicts: list, have: np.ndarray) -> dict[str, Column]:
@@ -728,7 +798,8 @@ def _subset(col, keep: np.ndarray):
     if isinstance(col, DataColumn):
         return DataColumn(col.have[sel], col.data[sel],
                           {k: c for k, a in col.attrs.items()
-                           if (c := _subset(a, keep)) is not None}, col.diagonal)
+                           if (c := _subset(a, keep)) is not None}, col.diagonal,
+                          col.same_as)
     if col.const:
         value = col.value
     elif isinstance(col.value, np.ndarray):
@@ -855,9 +926,14 @@ class _DataAcc:
         self.total = 0
         self._attrs: dict | None = None  # the attributes every run has, or None
         self._uniform = True
+        self.same_as = None  # every part a copy of the same datasets: their names
 
     def add(self, at, dc: DataColumn, points: np.ndarray, rows: np.ndarray) -> None:
         diagonal = dc.diagonal
+        if not self.parts:
+            self.same_as = dc.same_as
+        elif self.same_as != dc.same_as:
+            self.same_as = None
         tail = (3, 3) if diagonal else dc.data.shape[2:]
         if self.tail is None:
             self.tail, self.dtype = tail, dc.data.dtype
@@ -1006,7 +1082,7 @@ class PackedColumns:
             _put_mask(g, N_POINTS, acc.n_points)
             width = int(acc.n_points.max())
             for name, d in acc.data.items():
-                self._sync_data(g, path, name, d, width, members)
+                self._sync_data(g, path, name, d, width, members, acc)
         for acc in groups.values():
             for a in acc.attrs.values():
                 a.dirty = []
@@ -1024,8 +1100,8 @@ class PackedColumns:
             width = int(acc.n_points.max()) if acc.n_points is not None else 0
             for name, d in acc.data.items():
                 old = self._forms.get((path, name))
-                if old is not None and (old[0][3] is None or
-                                        not _same_data_form(old[0], _data_form(d, width))):
+                if old is not None and (old[0][3] is None or not _same_data_form(
+                        old[0], _data_form(d, width, acc))):
                     return False
         return True
 
@@ -1051,10 +1127,16 @@ class PackedColumns:
                           _mask(self.n, [at for at, _ in a.parts]))
 
     def _sync_data(self, g, path: str, name: str, d: _DataAcc, width: int,
-                   members: int) -> None:
+                   members: int, acc: _GroupAcc) -> None:
         key = (path, name)
-        if key in self._forms:  # the same form (checked by _in_place): the new rows
-            ds = self._forms[key][1]
+        old = self._forms.get(key)
+        form = _data_form(d, width, acc)
+        if old is not None and old[0][4] is None:
+            form = (*form[:4], None)  # stored itself: it stays so
+        if old is not None and old[0][4] == form[4]:  # the same form (_in_place)
+            ds = old[1]
+            if form[4] is not None:  # a virtual dataset: its sources get the new rows
+                return
             for at, parts in _runs_of(d.dirty):
                 if isinstance(at, slice):
                     ds[at] = d.block(parts, at.start, at.stop, width)
@@ -1062,7 +1144,12 @@ class PackedColumns:
                     ds[at] = d.block([(np.arange(len(at)), *p[1:]) for p in parts], 0,
                                      len(at), width)
         else:
-            ds = g.create_dataset(name, data=d.block(d.parts, 0, self.n, width))
+            if old is not None:  # a virtual dataset that is no longer a copy of its sources
+                del g[name]
+            if form[4] is not None:
+                ds = _create_virtual(g, name, d.shape(width), d.dtype, form[4], d.diagonal)
+            else:
+                ds = g.create_dataset(name, data=d.block(d.parts, 0, self.n, width))
             attrs = d.attrs()
             if d.diagonal:
                 ds.attrs[DIAGONAL] = "diagonal"
@@ -1074,7 +1161,7 @@ class PackedColumns:
                 self._sync_attrs(g.require_group(extra), f"{path}/{extra}",
                                  _by_name([(rows, dc.attrs) for _, dc, rows, _ in d.parts]),
                                  d.total)
-            self._forms[key] = (_data_form(d, width), ds)
+            self._forms[key] = (form, ds)
         if d.total < members:
             _put_mask(g.require_group(DATA_PRESENT), name,
                       _mask(self.n, [p[0] for p in d.parts]))
@@ -1095,11 +1182,49 @@ class PackedColumns:
         self._chunks, self._groups, self._synced, self._forms = [], {}, None, {}
 
 
-def _data_form(d: _DataAcc, width: int) -> tuple:
-    return (d.shape(width), np.dtype(d.dtype).str, d.diagonal, d.attrs())
+def _data_form(d: _DataAcc, width: int, acc: _GroupAcc) -> tuple:
+    """How a dataset is stored: ``(shape, dtype, diagonal, attributes or None, sources)``,
+    ``sources`` the names of the datasets of the group it is a virtual dataset of (every
+    run's rows a copy of theirs: :func:`_mark_copies`), or None (stored itself)."""
+    return (d.shape(width), np.dtype(d.dtype).str, d.diagonal, d.attrs(),
+            _copy_sources(d, width, acc))
+
+
+def _copy_sources(d: _DataAcc, width: int, acc: _GroupAcc):
+    """``d.same_as`` as a tuple of source names if ``d`` can be stored as a virtual
+    dataset of them: float64, the same attributes in every run, each source stored
+    itself (not a copy) as a float64 ``(n, width)`` array of the same runs; else None."""
+    if d.same_as is None or d.attrs() is None or np.dtype(d.dtype) != np.float64:
+        return None
+    names = d.same_as if isinstance(d.same_as, tuple) else (d.same_as,)
+    if len(names) != (3 if d.diagonal else 1):
+        return None
+    for name in names:
+        s = acc.data.get(name)
+        if (s is None or s.same_as is not None or s.diagonal or s.tail != ()
+                or np.dtype(s.dtype) != np.float64 or s.total != d.total
+                or s.shape(width) != d.shape(width)[:2]):
+            return None
+    return names
+
+
+def _create_virtual(g, name: str, shape: tuple, dtype, sources: tuple, diagonal: bool):
+    """The dataset ``name`` of ``g`` as an HDF5 virtual dataset of its sources (datasets of
+    the same group, in the same file: the mapping survives renaming the file)."""
+    import h5py
+
+    layout = h5py.VirtualLayout(shape=shape, dtype=dtype)
+    if diagonal:
+        for j, src in enumerate(sources):
+            layout[:, :, j] = h5py.VirtualSource(".", f"{g.name}/{src}", shape=shape[:2])
+    else:
+        layout[...] = h5py.VirtualSource(".", f"{g.name}/{sources[0]}", shape=shape)
+    return g.create_virtual_dataset(name, layout, fillvalue=np.nan)
 
 
 def _same_data_form(a: tuple, b: tuple) -> bool:
+    """Whether a dataset stored in the form ``a`` can take rows in the form ``b`` in place
+    (a virtual dataset that stops being a copy is replaced: :meth:`PackedColumns.sync`)."""
     if a[:3] != b[:3] or (a[3] is None) != (b[3] is None):
         return False
     return a[3] is None or _same_attrs(a[3], b[3])
