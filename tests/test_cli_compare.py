@@ -149,6 +149,30 @@ def test_compare_explicit_match_and_bad_inputs(karlsruhe_run, tmp_path):
     not_h5 = tmp_path / "x.h5"
     not_h5.write_text("nope")
     res = _invoke("compare", not_h5, "karlsruhe_fine_sand_drained")
-    assert res.exit_code == 2 and res.output.startswith(f"error: {not_h5}: cannot read")
+    assert res.exit_code == 2 and res.output.startswith(f"error: {not_h5}: not an HDF5 file")
+    res = _invoke("compare", tmp_path / "none.h5", "karlsruhe_fine_sand_drained")
+    assert res.exit_code == 2 and res.output.startswith(f"error: {tmp_path / 'none.h5'}: no such")
     res = _invoke("compare", result)
     assert res.exit_code == 2
+
+
+def test_compare_one_run_of_a_sweep_file(mixed_sweep_files, tmp_path):
+    """--run ID compares one run of a sweep file (either layout) as a result file's
+    samples; a sweep file without --run is refused."""
+    from gsh_lab.sweep import read_run
+
+    data = read_dataset("karlsruhe_fine_sand_drained")
+    for layout, path in mixed_sweep_files.items():
+        js = tmp_path / f"{layout}.json"
+        res = _invoke("compare", path, "karlsruhe_fine_sand_drained", "--run", "2",
+                      "--match", "dense=TMD4", "--json", js)
+        assert res.exit_code == 0, res.output
+        assert res.output.startswith(f"{layout}.h5 (sweep run 0002) against ")
+        report = json.loads(js.read_text())
+        assert report["run"] == "0002" and report["pairs"] == [{"sample": "dense",
+                                                                "test": "TMD4"}]
+        curves = curves_from_result(read_run(path, 2).result())
+        m = compare_curves(data.test("TMD4"), curves["dense"])
+        assert report["tests"][0]["rmse_q"] == pytest.approx(m.rmse_q, rel=1e-12)
+    res = _invoke("compare", mixed_sweep_files["packed"], "karlsruhe_fine_sand_drained")
+    assert res.exit_code == 2 and "name the run with --run ID" in res.output

@@ -17,6 +17,7 @@ from gsh_lab.cli.options import (
     fail_input,
     handles_input_errors,
     params_option,
+    run_option,
 )
 from gsh_lab.errors import InputError
 from gsh_lab.fileio import atomic_output, atomic_write
@@ -97,13 +98,15 @@ def _parse_matches(values) -> dict[str, str]:
               help="With --make-protocol: the protocol's relative tolerance.")
 @click.option("--method", default="LSODA", show_default=True,
               help="With --make-protocol: the protocol's integration method.")
+@run_option
 @click.option("--overwrite", is_flag=True, help="Replace existing output files.")
 @click.option("-q", "--quiet", is_flag=True, help="Print only warnings and errors.")
 @handles_input_errors
 def compare(inputs, plot_path, json_path, matches, stage, columns, strain_measure, grid_points,
             make_protocol, output, test_ids, parameter_set, density_from, rtol, method,
-            overwrite, quiet):
-    """Compare the samples of RESULT.h5 with the measured tests of DATA.
+            run_id, overwrite, quiet):
+    """Compare the samples of RESULT.h5 (or of one run of a sweep file, --run ID) with
+    the measured tests of DATA.
 
     DATA is a Sand Triaxial Test Database CSV (e.g. the shipped
     karlsruhe_fine_sand_drained, by name or path) or a plain CSV with
@@ -127,6 +130,7 @@ def compare(inputs, plot_path, json_path, matches, stage, columns, strain_measur
     check_output_path(json_path, overwrite, "JSON file")
     check_output_path(plot_path, overwrite, "plot")
     check_plot_name(plot_path)
+    from gsh_lab.cli.plot import read_result_file
     from gsh_lab.experiments.metrics import (
         compare_curves,
         curves_from_result,
@@ -135,15 +139,9 @@ def compare(inputs, plot_path, json_path, matches, stage, columns, strain_measur
         overall,
         plot_comparison,
     )
-    from gsh_lab.result.hdf5 import read_result
 
-    if not result_path.is_file():
-        raise InputError("result file not found", str(result_path))
-    try:
-        result = read_result(result_path)
-    except (OSError, ValueError, KeyError) as exc:
-        raise InputError(f"cannot read a gsh-lab result: {str(exc).splitlines()[0]}",
-                         str(result_path)) from None
+    result, info = read_result_file(result_path, run_id)
+    label = result_path.name + (f" (sweep run {info['run_id']})" if info.get("run_id") else "")
     dataset = load_data(data, columns, strain_measure)
     curves = curves_from_result(result, stage, str(result_path))
     pairs = match_samples(list(curves), dataset.ids, _parse_matches(matches))
@@ -152,7 +150,7 @@ def compare(inputs, plot_path, json_path, matches, stage, columns, strain_measur
     summary = overall(metrics)
     unmatched = [s for s in curves if s not in {p[0] for p in pairs}]
     if not quiet:
-        click.echo(f"{result_path.name} against {Path(dataset.source).name}: "
+        click.echo(f"{label} against {Path(dataset.source).name}: "
                    f"{len(pairs)} sample(s) matched; common grid: {grid_points} points of log "
                    "eps_a over each overlap")
         click.echo(format_table(metrics, summary))
@@ -161,7 +159,7 @@ def compare(inputs, plot_path, json_path, matches, stage, columns, strain_measur
                    err=True)
     if json_path is not None:
         write_json(json_path, {
-            "result": str(result_path), "data": dataset.source,
+            "result": str(result_path), "run": info.get("run_id", ""), "data": dataset.source,
             "data_license": dataset.info.get("license", ""),
             "units": "SI: stresses in Pa, strains as fractions (logarithmic), compression "
                      "positive",
@@ -175,7 +173,7 @@ def compare(inputs, plot_path, json_path, matches, stage, columns, strain_measur
     if plot_path is not None:
         show = [(dataset.test(t), curves[s]) for s, t in pairs]
         save_plot(plot_path, lambda tmp: plot_comparison(
-            show, tmp, f"{result_path.name} (lines) against {Path(dataset.source).name} "
+            show, tmp, f"{label} (lines) against {Path(dataset.source).name} "
                        "(points)"))
     if not quiet:
         written = [str(p) for p in (json_path, plot_path) if p is not None]
