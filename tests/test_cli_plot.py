@@ -249,5 +249,13 @@ def test_a_sweep_file_needs_a_run_that_has_a_result(mixed_sweep_files, tmp_path,
 
 def test_run_option_refused_for_a_result_file(result_file, tmp_path):
     _one_line_error(_plot(result_file, "--run", "1", "-o", tmp_path / "o.png"),
-                    "--run: only a sweep file (gsh-lab sweep) has runs to choose from")
+                    "--run: only a sweep file (gsh-lab sweep) has runs to choose from; "
+                    "this is not one")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("run", [".", "/", "runs", "0001/runs"])
+def test_a_run_id_is_not_a_path_in_the_per_run_layout(mixed_sweep_files, tmp_path, run):
+    sweep = tmp_path / "s.h5"
+    sweep.write_bytes(mixed_sweep_files["per-run"].read_bytes())
+    _one_line_error(_plot(sweep, "--run", run), f"s.h5: --run: no run {run!r} in the sweep")

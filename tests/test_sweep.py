@@ -627,6 +627,20 @@ def test_datasets_that_copy_another_are_virtual_datasets_of_it(mixed):
     assert same_runs(per_run, packed) == 3
 
 
+def _sparse_copy_tree(i: int):
+    """Run ``i``: ``b`` a copy of ``a``, both present in runs 0 and 3 only."""
+    from gsh_lab.sweep.tree import Node
+
+    n = Node()
+    st = n.create_group("s")
+    st.create_dataset("z", data=np.arange(3.0) + 10 * i).attrs["units"] = "Pa"
+    if i in (0, 3):
+        a = np.arange(3.0) + i
+        st.create_dataset("a", data=a).attrs["units"] = "Pa"
+        st.create_dataset("b", data=a.copy()).attrs["units"] = "Pa"
+    return n
+
+
 def _copy_tree(i: int):
     """Run ``i``: ``b`` a copy of ``a`` in every run; ``c`` one except in run 3; ``m``
     equal to ``a`` but for a -0.0; a diagonal tensor ``t`` of (a, a, b), and ``u`` whose
@@ -948,6 +962,7 @@ def _chunk_columns(trees, parts):
     (_units_tree, ([0, 1], [2, 3]), 1, False),  # ... from the second chunk on
     (_odd_tree, ([3, 4], [0, 1], [3, 5]), 2, False),  # run 3 twice
     (_copy_tree, ([0, 1], [2, 3], [4, 5]), 1, True),  # a copy, not one from run 3 on
+    (_sparse_copy_tree, ([0, 1], [2, 3], [4, 5]), 1, True),  # a copy in some runs only
 ])
 def test_packed_draft_then_completed_equals_written_at_once(tmp_path, make, parts, split,
                                                             in_place):

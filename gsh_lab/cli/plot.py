@@ -39,8 +39,9 @@ def read_result_file(path: Path, run_id: str | None = None) -> tuple[dict, dict]
         raise InputError(f"not a readable HDF5 file ({exc})", str(path)) from None
     if fmt == SWEEP_FORMAT:
         if run_id is None:
-            raise InputError(f"a sweep file of {n_runs} runs: name the run with --run ID "
-                             "(e.g. --run 0; the summary table lists them)", str(path))
+            raise InputError(f"a sweep file of {n_runs if n_runs is not None else '?'} runs: "
+                             "name the run with --run ID (e.g. --run 0; the summary table "
+                             "lists them)", str(path))
         from gsh_lab.sweep import read_run_result
 
         try:
@@ -50,9 +51,8 @@ def read_result_file(path: Path, run_id: str | None = None) -> tuple[dict, dict]
         except (ValueError, OSError) as exc:
             raise InputError(str(exc), str(path), "--run") from None
     if run_id is not None:
-        raise InputError("only a sweep file (gsh-lab sweep) has runs to choose from; this is a "
-                         "result file",
-                         str(path), "--run")
+        raise InputError("only a sweep file (gsh-lab sweep) has runs to choose from; this is "
+                         "not one", str(path), "--run")
     try:
         return read_runs(path)
     except (ValueError, KeyError, OSError) as exc:

@@ -688,7 +688,7 @@ def read_run(source, run_id: str | int) -> Node:
     if layout == PER_RUN:
         if isinstance(run_id, int):
             run_id = run_id_for(run_id, int(f.attrs["n_runs"]))
-        if run_id not in f["runs"]:
+        if not str(run_id).isdigit() or run_id not in f["runs"]:  # ('.' is the group)
             raise KeyError(f"no run {run_id!r} in {f.filename}")
         return read_tree(f["runs"][run_id])
     packed = f["packed"]

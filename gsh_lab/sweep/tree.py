@@ -1135,9 +1135,8 @@ class PackedColumns:
             form = (*form[:4], None)  # stored itself: it stays so
         if old is not None and old[0][4] == form[4]:  # the same form (_in_place)
             ds = old[1]
-            if form[4] is not None:  # a virtual dataset: its sources get the new rows
-                return
-            for at, parts in _runs_of(d.dirty):
+            # a virtual dataset has no rows of its own: its sources get the new ones
+            for at, parts in (_runs_of(d.dirty) if form[4] is None else ()):
                 if isinstance(at, slice):
                     ds[at] = d.block(parts, at.start, at.stop, width)
                 else:
