@@ -235,9 +235,9 @@ def record_task(plan: SweepPlan, indices: list[int], recorder: ChunkRecorder) ->
     one solved, then every run recorded into ``recorder``.
 
     Each pass keeps its code and data in the CPU's caches from one run to the next;
-    building, solving and recording each run in turn costs more (measured with
-    ``benchmarks/bench_sweep_ab.py``: ``docs/sweep.md``). A task holds at most
-    ``MAX_CHUNK`` scenes and results at once.
+    building, solving and recording each run in turn took 1 / 0.88 of the sweep's wall
+    time (``benchmarks/bench_sweep_ab.py``, ``docs/bench/sweep_ab.txt``). A task holds
+    at most ``MAX_CHUNK`` scenes and results at once.
     """
     built = [build(plan, i) for i in indices]
     solved = [solve_built(b) for b in built]
