@@ -963,6 +963,7 @@ def _chunk_columns(trees, parts):
     (_odd_tree, ([3, 4], [0, 1], [3, 5]), 2, False),  # run 3 twice
     (_copy_tree, ([0, 1], [2, 3], [4, 5]), 1, True),  # a copy, not one from run 3 on
     (_sparse_copy_tree, ([0, 1], [2, 3], [4, 5]), 1, True),  # a copy in some runs only
+    (_odd_tree, ([5, 3], [1, 0], [4, 2]), 1, True),  # a chunk's rows not in order
 ])
 def test_packed_draft_then_completed_equals_written_at_once(tmp_path, make, parts, split,
                                                             in_place):

@@ -749,7 +749,16 @@ def _patch_column(ds, form: tuple, parts: list) -> None:
         else:
             k = len(at)
             local = [(np.arange(k), group[0][1])]
-        ds[at] = _column_cells(form, local, k)
+        _assign(ds, at, _column_cells(form, local, k))
+
+
+def _assign(ds, at, values) -> None:
+    """``ds[at] = values``, ``at`` a slice or sweep rows (h5py takes an index array only
+    in increasing order: the rows, and the values with them, are sorted first)."""
+    if not isinstance(at, slice) and len(at) > 1 and not bool((np.diff(at) > 0).all()):
+        order = np.argsort(at, kind="stable")
+        at, values = at[order], values[order]
+    ds[at] = values
 
 
 def _mask(n: int, positions: list) -> np.ndarray:
@@ -1140,8 +1149,8 @@ class PackedColumns:
                 if isinstance(at, slice):
                     ds[at] = d.block(parts, at.start, at.stop, width)
                 else:
-                    ds[at] = d.block([(np.arange(len(at)), *p[1:]) for p in parts], 0,
-                                     len(at), width)
+                    _assign(ds, at, d.block([(np.arange(len(at)), *p[1:]) for p in parts],
+                                            0, len(at), width))
         else:
             if old is not None:  # a virtual dataset that is no longer a copy of its sources
                 del g[name]
