@@ -8,6 +8,7 @@ import h5py
 import numpy as np
 import pytest
 
+from conftest import MIXED_SWEEP
 from gsh_lab.errors import InputError
 from gsh_lab.lab import run_scene
 from gsh_lab.protocol.parse import load_protocol, parse_protocol_text
@@ -480,21 +481,13 @@ def same_runs(a: Path, b: Path, skip=()) -> int:
     return n
 
 
-MIXED = """design: list
-vary:
-  samples.dense.density.void_ratio: [1.2, 0.8, 0.8]
-  samples.dense.stress.isotropic: [500 kPa, 100 kPa, 500 kPa]
-  stages[0].output.points: [11, 7, 11]
-"""
-
-
 @pytest.fixture(scope="module")
 def mixed(tmp_path_factory):
     """One invalid, one breakdown (with fewer output points), one ok run, in both
     layouts."""
     d = tmp_path_factory.mktemp("mixed")
-    head = FAST.replace("5 %", "25 %").replace("  stages[0].output.points: 11\n", "")
-    sweep = write_sweep(d, MIXED, head=head)
+    sweep = d / "s.yaml"
+    sweep.write_text(MIXED_SWEEP)  # (conftest.py: an invalid, a breakdown and an ok run)
     per_run, packed = d / "per_run.h5", d / "packed.h5"
     r1 = run_sweep(load_sweep(sweep), per_run, workers=1, layout="per-run")
     r2 = run_sweep(load_sweep(sweep), packed, workers=2, layout="packed", chunk_size=1)
