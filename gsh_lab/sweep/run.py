@@ -241,7 +241,6 @@ def record_task(plan: SweepPlan, indices: list[int], recorder: ChunkRecorder) ->
     """
     built = [build(plan, i) for i in indices]
     solved = [solve_built(b) for b in built]
-    del built
     return [finish_run(plan, i, *done, recorder) for i, done in zip(indices, solved)]
 
 

@@ -560,16 +560,19 @@ def _bits(a: np.ndarray) -> np.ndarray:
 
 def _mark_copies(data: dict) -> None:
     """Mark the datasets of one group of a chunk (``{name: DataColumn}``, in place) that
-    are bitwise copies of another (in fixed principal axes ``sigma_zz`` is ``sigma_a``,
-    ``eps_xx`` is ``eps_r``, the stress tensor's diagonal is ``(sigma_r, sigma_r,
-    sigma_a)``): a float dataset ``(k, width)`` equal, bit for bit and in the same runs,
-    to an earlier one takes that one's array (pickled once) and its name as ``same_as``;
-    a diagonal tensor whose three components each equal such a dataset gets their names.
-    ``-0.0`` and ``+0.0``, or two NaNs of different bits, differ."""
-    buckets: dict = {}  # (shape, the middle point of every run) -> names of originals
+    are bitwise copies of another (in fixed principal axes ``sigma_a`` is ``sigma_zz``,
+    ``eps_r`` is ``eps_xx``, the stress tensor's diagonal is ``(sigma_xx, sigma_xx,
+    sigma_zz)``): a float dataset ``(k, width)`` equal, bit for bit and in the same runs,
+    to one recorded before it takes that one's array (pickled once) and its name as
+    ``same_as``; a diagonal tensor whose three components each equal such a dataset gets
+    their names. ``-0.0`` and ``+0.0``, or two NaNs of different bits, differ."""
+    buckets: dict = {}  # key() -> names of originals
+
+    def key(block: np.ndarray) -> tuple:  # the shape and the middle point of every run
+        return block.shape, block[:, block.shape[1] // 2].tobytes()
 
     def original(block: np.ndarray, have: np.ndarray):
-        for other in buckets.get((block.shape, block[:, block.shape[1] // 2].tobytes()), ()):
+        for other in buckets.get(key(block), ()):
             o = data[other]
             if (o.have is have or np.array_equal(o.have, have)) and np.array_equal(
                     _bits(o.data), _bits(block)):
@@ -582,7 +585,7 @@ def _mark_copies(data: dict) -> None:
             continue
         found = original(b, dc.have)
         if found is None:
-            buckets.setdefault((b.shape, b[:, b.shape[1] // 2].tobytes()), []).append(name)
+            buckets.setdefault(key(b), []).append(name)
         else:
             data[name] = DataColumn(dc.have, data[found].data, dc.attrs, False, found)
     for name, dc in data.items():
