@@ -130,3 +130,37 @@ def test_angle_of_repose_is_below_the_angle_of_stability(name):
         cs = critical_state(ps, x)
         assert math.tan(math.radians(phi_re)) == pytest.approx(
             cs.sigma_c / (math.sqrt(2) * cs.P_c), rel=1e-12)
+
+
+@pytest.mark.parametrize("name, alpha1", [("I", False), ("II", False), ("III", False),
+                                          ("I", True), ("III", True), ("II", True)])
+def test_critical_state_reachable_agrees_with_the_root(name, alpha1):
+    """The scene builder's end-point check says a critical state with that radial stress
+    exists exactly where the root search finds one (which then has that radial stress),
+    over stresses from far below to far above the window's range; where the check
+    cannot be made (a critical radial stress <= 0), both raise ValueError, which the
+    builder reports as a warning."""
+    from gsh_lab.material.critical import (
+        critical_density_at_radial_stress,
+        critical_state,
+        critical_state_reachable,
+    )
+
+    ps = load_parameter_set(name)
+    found = 0
+    for sigma_r in np.geomspace(1e2, 1e9, 40):
+        try:
+            x = critical_density_at_radial_stress(ps, sigma_r, alpha1)
+        except ValueError:  # sigma_r_c <= 0 at an end of the window (set II, alpha1 term)
+            with pytest.raises(ValueError):
+                critical_state_reachable(ps, sigma_r, alpha1)
+            continue
+        assert critical_state_reachable(ps, sigma_r, alpha1) == (x is not None)
+        if x is not None:
+            found += 1
+            cs = critical_state(ps, x, alpha1)
+            assert cs.sigma_r_c == pytest.approx(sigma_r, rel=1e-9)
+    if (name, alpha1) == ("II", True):  # sigma_r_c < 0 at rho_cp: never decided
+        assert found == 0
+    else:
+        assert 0 < found < 40  # both answers occur

@@ -107,6 +107,27 @@ def critical_density_at_radial_stress(
     """
     from scipy.optimize import brentq
 
+    bracket = _radial_stress_bracket(params, sigma_r, alpha1_stress_term)
+    if bracket is None:
+        return None
+    f, lo, hi = bracket
+    return brentq(f, lo, hi, xtol=1e-14)
+
+
+def critical_state_reachable(
+    params: ParameterSet, sigma_r: float, alpha1_stress_term: bool = False
+) -> bool:
+    """Whether a triaxial-compression critical state with radial stress ``sigma_r`` lies
+    in the window ``(rho_lp, rho_cp)``: ``critical_density_at_radial_stress(...) is not
+    None``, decided from the window's two ends (no root search: two critical states
+    instead of about a dozen, for the scene builder's check of every drained triaxial
+    stage)."""
+    return _radial_stress_bracket(params, sigma_r, alpha1_stress_term) is not None
+
+
+def _radial_stress_bracket(params: ParameterSet, sigma_r: float, alpha1_stress_term: bool):
+    """``(f, lo, hi)``: ``f(x) = log(sigma_r_c(x) / sigma_r)`` changes sign (or is zero)
+    over the admissible densities ``[lo, hi]``; ``None`` if it does not."""
     lo, hi = admissible_density_range(params)
     if lo >= hi:
         return None
@@ -114,10 +135,9 @@ def critical_density_at_radial_stress(
     def f(x):
         return math.log(critical_state(params, x, alpha1_stress_term).sigma_r_c / sigma_r)
 
-    f_lo, f_hi = f(lo), f(hi)
-    if f_lo * f_hi > 0.0:
+    if f(lo) * f(hi) > 0.0:
         return None
-    return brentq(f, lo, hi, xtol=1e-14)
+    return f, lo, hi
 
 
 def angle_of_repose(params: ParameterSet, x: float) -> float:

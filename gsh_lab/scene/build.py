@@ -465,7 +465,7 @@ def _critical_state_warnings(scene: Scene) -> list[str]:
 
 
 def _critical_state_warnings_unguarded(scene: Scene, alpha1: bool, out: list) -> list[str]:
-    from gsh_lab.material.critical import critical_density_at_radial_stress
+    from gsh_lab.material.critical import critical_state_reachable
 
     for stage in scene.stages:
         xx, yy, zz = stage.controls
@@ -475,7 +475,7 @@ def _critical_state_warnings_unguarded(scene: Scene, alpha1: bool, out: list) ->
             s_r = xx.value if xx.value is not None else sample.spec.stress[0]
             if not s_r > 0.0:
                 continue  # an unjammed sample: its stress is known only once it has jammed
-            if critical_density_at_radial_stress(scene.params, s_r, alpha1) is None:
+            if not critical_state_reachable(scene.params, s_r, alpha1):
                 out.append(
                     f"{stage.path} ({stage.name}), sample '{sample.spec.name}': with set "
                     f"'{scene.params.name}' the critical state at sigma_r = {s_r / 1e3:g} kPa "
