@@ -164,12 +164,20 @@ def _stationary_event(cond: Condition, system, params) -> Event:
     solution, X(y + h dy/dt) - X(y) over the same for ``per``, with h a small time step."""
     names = cond.variables
 
+    value = getattr(system, "value", None)
+    wanted = [cond.variable, *names]
+
     def g(t, y):
         ydot = system.rhs(t, y)
         scale = np.abs(ydot[:6]).max()
         h = 1e-7 / scale if scale > 0.0 else 1.0
-        a = observe(system, params, t, y)
-        b = observe(system, params, t + h, y + h * ydot)
+        if value is not None:  # the variables alone (the element's value)
+            y2 = y + h * ydot
+            a = {n: value(params, t, y, n) for n in wanted}
+            b = {n: value(params, t + h, y2, n) for n in wanted}
+        else:
+            a = observe(system, params, t, y)
+            b = observe(system, params, t + h, y + h * ydot)
         dper = b[cond.variable] - a[cond.variable]
         if dper == 0.0:
             return 1.0
@@ -198,8 +206,13 @@ def _condition_event(cond: Condition, system, params) -> Event:
             is not Kernel.viscous_stress
             and (VARIABLES[cond.variable][0] == "pressure" or cond.variable in STRESS_RATIOS))
 
-        def g(t, y):
-            return observe(system, params, t, y, needs_rates)[cond.variable] - cond.value
+        value = getattr(system, "value", None)
+        if value is not None:  # the variable alone (the element's value)
+            def g(t, y):
+                return value(params, t, y, cond.variable, needs_rates) - cond.value
+        else:
+            def g(t, y):
+                return observe(system, params, t, y, needs_rates)[cond.variable] - cond.value
     verb = cond.kind.replace("_", " ")
     return Event(
         f"until_{cond.variable}", g, direction, "until",
@@ -712,6 +725,8 @@ def _integrate(scene: Scene, stage: StageSpec, system, y, t: float, events: list
             method = METHODS[method].fallback  # an end not known in advance: stepping
         if METHODS[method].grid and hasattr(system, "batch_breakdown"):
             events = _batched(system, t, y, events)
+        if hasattr(system, "breakdown_values"):  # one state evaluation for all of them
+            events = [_one_evaluation(system, ev) for ev in events]
         integ = integrate_stage(system, y, t, t_bound, method, scene.rtol, scene.atol,
                                 events, **kwargs)
         integ.stats["jacobian"] = system.jacobian_description(method)
@@ -761,6 +776,20 @@ def _all_until_planned(stage: StageSpec, planned, events: list[Event]) -> bool:
     advance, and the stepping loop, which locates it per step, is the cheaper way."""
     names = {ev.name for ev in events if ev.kind == "until"}
     return not stage.until or names == {planned[1]}
+
+
+def _one_evaluation(system, ev: Event) -> Event:
+    """A breakdown event of the level evaluated by the system's ``breakdown_values`` (all of
+    them from one state evaluation), the level's own function where that gives none."""
+    if ev.kind != "breakdown" or ev.name not in system.BREAKDOWN_NAMES:
+        return ev
+    fn, name = ev.function, ev.name
+
+    def function(t_, y_):
+        got = system.breakdown_values(t_, y_)
+        return fn(t_, y_) if got is None else got[name]
+
+    return Event(ev.name, function, ev.direction, ev.kind, ev.message, ev.batch)
 
 
 def _batched(system, t: float, y, events: list[Event]) -> list[Event]:

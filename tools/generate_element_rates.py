@@ -24,7 +24,7 @@ one ``build_<variant>(constants...)`` each, returning three closures:
 * ``rates(t, y, solve)``: the state-only subexpressions, then
   ``solve(t, y, s0_1..3, L_11..L_33, N_1..3, sigma_1..3, lamT)`` (the stage's closed-form
   solve: it returns ``(v_1, v_2, v_3, phi)`` or None), then ``dy/dt`` from the same
-  subexpressions. Returns None outside the physical domain (``r``, ``x - x_bar`` below
+  subexpressions (with ``_ydot=False``: the solve's result alone). Returns None outside the physical domain (``r``, ``x - x_bar`` below
   ``R_MIN``, ``Delta`` below ``D_MIN``, ``T_g`` at its floor where it matters): the caller then
   uses the kernel's path (floors, Newton's method).
 * ``known(y, v_1, v_2, v_3, phi)``: ``dy/dt`` at given rates (every component
@@ -94,6 +94,7 @@ def _tdot_lines(indent="        "):
 MULT6 = (1, 1, 1, 2, 2, 2)
 DIAG6 = (1, 1, 1, 0, 0, 0)
 
+OPT = "basic"  # sympy.cse optimizations (measured: shorter code, faster right-hand sides)
 R_MIN, D_MIN, T_FLOOR = "1e-12", "1e-15", "1e-300"  # the kernels' floors (principal.py)
 
 
@@ -168,7 +169,7 @@ def model(level, alpha1_term, talpha, n):
 def _split(exprs, late):
     """CSE of ``exprs``; the subexpressions split into those free of the symbols ``late``
     (printed before the solve) and the rest."""
-    reps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("c"), optimizations=None,
+    reps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("c"), optimizations=OPT,
                            order="none")
     late = set(late)
     pre, post = [], []
@@ -231,14 +232,15 @@ def rates_function(name, level, a1, ta, pr, tensor=False):
     # (every component but yy) are constants of the closure (build's known_rates)
     pre, post, reduced = _split(coeffs + ydot, late)
     k = len(coeffs)
-    lines = [f"    def {name}(t, y, solve, _guard=True):"]
+    lines = [f"    def {name}(t, y, solve, _guard=True, _ydot=True):"]
     if tensor:
         lines.append("        v_1, _, v_3, v_4, v_5, v_6 = known_rates")
     lines += _head_lines(n, level, ta)
     lines += [f"        {s} = {pr.doprint(v_)}" for s, v_ in pre]
     lines += [f"        _k{i} = {pr.doprint(e)}" for i, e in enumerate(reduced[:k])]
     lines.append(call)
-    lines += unpack
+    lines += unpack[:2] + ["        if not _ydot:  # the rates alone (the checks at a state)",
+                           "            return _v"] + unpack[2:]
     lines += [f"        {s} = {pr.doprint(v_)}" for s, v_ in post]
     if level != "hypoplastic":
         lines += _tdot_lines()

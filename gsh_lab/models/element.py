@@ -507,9 +507,10 @@ class ElementSystem:
                     if st is not None:
                         res = (st, list(self._v_known), True, 1.0, st[:3])
                 else:
-                    out = self._fast(t, yl)  # the closed-form solve: its det, the stress
+                    out = self._solve_only(t, yl)  # the closed-form solve: det, the stress
                     if out is not None:
-                        res = (None, out[:3], True, self._solver.det, self._solver.sigma)
+                        res = (None, list(out[:3]), True, self._solver.det,
+                               self._solver.sigma)
             except (ArithmeticError, ValueError, TypeError):
                 res = None
         if res is None:  # the kernel's path: floors, Newton's method
@@ -609,6 +610,76 @@ class ElementSystem:
         if not self.S:
             return np.ones(Y.shape[1])
         return self.batch_at(t, Y)["det"].real
+
+    def breakdown_values(self, t, y) -> dict[str, float] | None:
+        """The level's breakdown functions (:meth:`batch_breakdown`'s names) at one state,
+        from one generated state evaluation (kept for the next call at the same state: the
+        stage's events are evaluated one after the other); None off the generated path (the
+        level's own functions then)."""
+        yl = [float(a) for a in y]
+        last = getattr(self, "_breakdown_last", None)
+        if last is not None and last[0] == yl:
+            return last[1]
+        if not self._fast_built:
+            self._fast = self._build_fast()
+        st = None
+        if self._state is not None:
+            try:
+                st = self._state(yl)
+            except (ArithmeticError, ValueError, TypeError):
+                st = None
+        if st is None:
+            self._breakdown_last = (yl, None)
+            return None
+        k = self.kernel
+        x, D, us2, alpha = st[3], st[4], st[5], st[6]
+        out = {
+            "alpha_reached_1": 1.0 - alpha,
+            "density_below_rho_lp": x / ((9.0 * k.xb + 11.0) / 20.0) - 1.0,
+            "density_at_rho_cp": 1.0 - x,
+            "Delta_vanished": -(yl[3] + yl[4] + yl[5]),
+            "tension": min(st[0], st[1], st[2]),
+            "yield_surface": D * k.convexity - us2**0.5,
+        }
+        self._breakdown_last = (yl, out)
+        return out
+
+    #: outputs :meth:`value` forms from the state alone (strains: from ``y`` itself)
+    _STATE_VALUES = frozenset({"eps_xx", "eps_yy", "eps_zz", "eps_a", "eps_v", "p", "q",
+                               "sigma_xx", "sigma_yy", "sigma_zz", "sigma_a", "sigma_r",
+                               "density_ratio", "void_ratio", "Delta", "u_s"})
+
+    def value(self, params, t, y, name: str, rates: bool = True) -> float:
+        """One output of :meth:`observe` (the ``until`` conditions' variable), formed alone
+        where it is a function of the state (no viscous stress: :data:`_STATE_VALUES`)."""
+        if name in self._STATE_VALUES and not getattr(self.kernel, "viscous", False):
+            if name in ("eps_xx", "eps_yy", "eps_zz", "eps_a"):
+                return 0.0 - float(y[(0, 1, 2, 2)[("eps_xx", "eps_yy", "eps_zz",
+                                                   "eps_a").index(name)]])
+            if name == "eps_v":
+                return (0.0 - float(y[0])) + (0.0 - float(y[1])) + (0.0 - float(y[2]))
+            if not self._fast_built:
+                self._fast = self._build_fast()
+            st = None
+            if self._state is not None:
+                try:
+                    st = self._state([float(a) for a in y])
+                except (ArithmeticError, ValueError, TypeError):
+                    st = None
+            if st is not None:
+                s1, s2, s3 = st[0], st[1], st[2]
+                if name == "q":
+                    return s3 - 0.5 * (s1 + s2)
+                if name == "p":
+                    return (s1 + s2 + s3) / 3.0
+                got = {"sigma_xx": s1, "sigma_yy": s2, "sigma_zz": s3, "sigma_a": s3,
+                       "sigma_r": 0.5 * (s1 + s2), "density_ratio": st[3], "Delta": st[4]}
+                if name in got:
+                    return got[name]
+                if name == "u_s":
+                    return st[5] ** 0.5
+                return params.void_ratio(st[3])
+        return self.observe(params, t, y, rates)[name]
 
     #: the names :meth:`batch_breakdown` gives
     BREAKDOWN_NAMES = frozenset({"alpha_reached_1", "density_below_rho_lp", "density_at_rho_cp",
@@ -765,6 +836,11 @@ class ElementSystem:
 
             def fast(t, y):
                 return rates(t, y, closure)
+
+            def solve_only(t, y):  # the rates alone (at: the checks after a step)
+                return rates(t, y, closure, _ydot=False)
+
+            self._solve_only = solve_only
         return fast
 
     def rhs_list(self, t, y):

@@ -458,17 +458,23 @@ def principal_closure(solver: RateSolver, goal_rates, target=None, pull0=0.0, pu
                 a[i1] = (m00 * r1 - m10 * r0) * inv
                 c[i0] = (m11 * N[i0] - m01 * N[i1]) * inv
                 c[i1] = (m00 * N[i1] - m10 * N[i0]) * inv
-            else:
-                inv, det = _inverse([[l11 - Ks[0], l12, l13], [l21, l22 - Ks[1], l23],
-                                     [l31, l32, l33 - Ks[2]]])
-                if inv is None:
+            else:  # every component held: the 3 x 3 system by its adjugate
+                m11, m22, m33 = l11 - Ks[0], l22 - Ks[1], l33 - Ks[2]
+                A1 = m22 * m33 - l23 * l32
+                A2 = l23 * l31 - l21 * m33
+                A3 = l21 * l32 - m22 * l31
+                det = m11 * A1 + l12 * A2 + l13 * A3
+                if det == 0.0:
                     solver.ok, solver.det = False, 0.0
                     return None
-                r = (g[0] - s1, g[1] - s2, g[2] - s3)
-                for i in range(3):
-                    row = inv[i]
-                    a[i] = row[0] * r[0] + row[1] * r[1] + row[2] * r[2]
-                    c[i] = row[0] * n1 + row[1] * n2 + row[2] * n3
+                i = 1.0 / det
+                r1, r2, r3 = g[0] - s1, g[1] - s2, g[2] - s3
+                B1, B2, B3 = l13 * l32 - l12 * m33, m11 * m33 - l13 * l31, l12 * l31 - m11 * l32
+                C1, C2, C3 = l12 * l23 - l13 * m22, l13 * l21 - m11 * l23, m11 * m22 - l12 * l21
+                a = [(A1 * r1 + B1 * r2 + C1 * r3) * i, (A2 * r1 + B2 * r2 + C2 * r3) * i,
+                     (A3 * r1 + B3 * r2 + C3 * r3) * i]
+                c = [(A1 * n1 + B1 * n2 + C1 * n3) * i, (A2 * n1 + B2 * n2 + C2 * n3) * i,
+                     (A3 * n1 + B3 * n2 + C3 * n3) * i]
         else:  # combinations: M = W L A (m x m), r = g - W s0 - W L b, W N
             WL = [[w[0] * l11 + w[1] * l21 + w[2] * l31, w[0] * l12 + w[1] * l22 + w[2] * l32,
                    w[0] * l13 + w[1] * l23 + w[2] * l33] for w in W]
@@ -501,10 +507,15 @@ def principal_closure(solver: RateSolver, goal_rates, target=None, pull0=0.0, pu
                 c = [sum(A[j][k] * q[k] for k in range(m)) for j in range(3)]
         a1, a2, a3 = a
         c1, c2, c3 = c
-        ma, mc = (a1 + a2 + a3) / 3.0, (c1 + c2 + c3) / 3.0
+        ma = (a1 + a2 + a3) / 3.0
         da1, da2, da3 = a1 - ma, a2 - ma, a3 - ma
-        dc1, dc2, dc3 = c1 - mc, c2 - mc, c3 - mc
         Qa = da1 * da1 + da2 * da2 + da3 * da3
+        if theta and not (c1 or c2 or c3):  # sdot does not depend on theta (T_alpha = 0)
+            phi = Qa + 9.0 * z * ma * ma
+            solver.phi, solver.ok, solver.det = phi, True, det
+            return a1, a2, a3, phi
+        mc = (c1 + c2 + c3) / 3.0
+        dc1, dc2, dc3 = c1 - mc, c2 - mc, c3 - mc
         Qc = dc1 * dc1 + dc2 * dc2 + dc3 * dc3
         B = da1 * dc1 + da2 * dc2 + da3 * dc3
         if theta:
@@ -526,10 +537,13 @@ def principal_closure(solver: RateSolver, goal_rates, target=None, pull0=0.0, pu
             sq = disc**0.5
             phi = Qa / (B + sq) if B > 0.0 else (sq - B) / al
         v1, v2, v3 = a1 - c1 * phi, a2 - c2 * phi, a3 - c3 * phi
-        cp = max(abs(c1), abs(c2), abs(c3)) * phi
-        if cp and cp > 1e2 * min(abs(v) for v, cj in ((v1, c1), (v2, c2), (v3, c3)) if cj):
+        # digits lost to cancellation in v = a - c phi (|c_j phi| > 100 |v_j|): corrected
+        # by the general solve
+        if phi and ((c1 and abs(c1 * phi) > 1e2 * abs(v1)) or (c2 and abs(c2 * phi) > 1e2
+                                                                 * abs(v2))
+                    or (c3 and abs(c3 * phi) > 1e2 * abs(v3))):
             return general(t, y, s1, s2, s3, l11, l12, l13, l21, l22, l23, l31, l32, l33,
-                           n1, n2, n3, g1, g2, g3, lamT)  # digits lost: corrected there
+                           n1, n2, n3, g1, g2, g3, lamT)
         mv = (v1 + v2 + v3) / 3.0
         gc = (v1 - mv) * dc1 + (v2 - mv) * dc2 + (v3 - mv) * dc3
         if theta:

@@ -301,6 +301,71 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
     )
 
 
+def _built(dense):
+    return lambda: dense
+
+
+class _Lazy:
+    """Interpolants built on first use (:func:`_dense_maker`): ``OdeSolution`` indexes them
+    as a list; a stage's outputs and events need only the steps they fall in."""
+
+    def __init__(self, makers):
+        self.makers = makers
+        self.built = {}
+
+    def __len__(self):
+        return len(self.makers)
+
+    def __getitem__(self, i):
+        got = self.built.get(i)
+        if got is None:
+            got = self.built[i] = self.makers[i]()
+        return got
+
+
+def _dense_maker(solver, late=None):
+    """A function building the dense output of the step the solver has just taken, later:
+    what it needs of the solver's state is copied now (the next step overwrites it). For
+    the Runge-Kutta methods that saves the interpolant's construction on every step whose
+    interpolant no output and no event needs (for DOP853 also its three extra right-hand
+    sides, evaluated then, and counted); LSODA keeps its Nordsieck history; any other
+    method builds its dense output now. ``late``: a one-item list that, once the stage's
+    :class:`StageIntegration` is in it, receives the right-hand sides spent after the
+    stepping (its ``nfev``)."""
+    from types import SimpleNamespace
+
+    from scipy.integrate import DOP853, LSODA
+    from scipy.integrate._ivp.rk import RungeKutta
+
+    cls = type(solver)
+    if issubclass(cls, DOP853):
+        def fun(t, y, f=solver.fun):
+            if late and late[0] is not None:
+                late[0].nfev += 1
+            return f(t, y)
+
+        snap = SimpleNamespace(
+            K_extended=solver.K_extended.copy(), h_previous=solver.h_previous,
+            A_EXTRA=solver.A_EXTRA, C_EXTRA=solver.C_EXTRA, n_stages=solver.n_stages,
+            fun=fun, t_old=solver.t_old, t=solver.t, y_old=solver.y_old.copy(),
+            y=solver.y.copy(), f=solver.f.copy(), n=solver.n, D=solver.D)
+        return lambda: DOP853._dense_output_impl(snap)
+    if issubclass(cls, RungeKutta):
+        snap = SimpleNamespace(K=solver.K.copy(), P=solver.P, t_old=solver.t_old, t=solver.t,
+                               y_old=solver.y_old.copy())
+        return lambda: RungeKutta._dense_output_impl(snap)
+    if issubclass(cls, LSODA):
+        from scipy.integrate._ivp.lsoda import LsodaDenseOutput
+
+        integ = solver._lsoda_solver._integrator
+        order, h, n = int(integ.iwork[14]), float(integ.rwork[11]), solver.n
+        yh = np.reshape(integ.rwork[20:20 + (order + 1) * n], (n, order + 1), order="F").copy()
+        t_old, t = solver.t_old, solver.t
+        return lambda: LsodaDenseOutput(t_old, t, h, order, yh)
+    dense = solver.dense_output()
+    return lambda: dense
+
+
 def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_steps,
                         residual_limit, stop_message) -> StageIntegration:
     """Our stepping loop over a scipy ``OdeSolver`` (events on the dense output)."""
@@ -321,6 +386,7 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
                        jac)
     ts = [t0]
     interpolants = []
+    late = [None]  # the StageIntegration, for the right-hand sides of later dense outputs
     status, message, fired = COMPLETED, stop_message or "reached the end of the stage", None
     rates_ok = getattr(system, "rates_ok", lambda t, y: True)
     n_steps = tiny_steps = 0
@@ -349,11 +415,15 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
                 break
         else:
             tiny_steps = 0
-        dense = solver.dense_output()
+        maker = _dense_maker(solver, late)
+        dense = None
         g_new = [ev.function(t_new, y_new) for ev in events]
         hit = None
         for k, ev in enumerate(events):
             if _crossed(ev.direction, g_prev[k], g_new[k]):
+                if dense is None:
+                    dense = maker()
+                    maker = _built(dense)
                 root = _locate(ev.function, dense, t_old, t_new, g_new[k], brentq)
                 # the earliest wins; within rounding of a tie, the one listed first
                 if hit is None or root < hit[0] - 1e-9 * max(abs(root), 1.0):
@@ -362,7 +432,7 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
             root, k = hit
             ev = events[k]
             if root > ts[-1]:
-                interpolants.append(dense)
+                interpolants.append(maker)
                 ts.append(root)
                 y_end = dense(root)
             # else: the crossing sits at the previous step's end (within root tolerance)
@@ -371,7 +441,7 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
             message = ev.message
             max_res = max(max_res, system.residual(root, y_end))
             break
-        interpolants.append(dense)
+        interpolants.append(maker)
         ts.append(t_new)
         y_end = y_new.copy()
         if not rates_ok(t_new, y_new):
@@ -397,8 +467,8 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
             status, message = FAILED, f"step cap of {max_steps} steps reached at t = {t_new:.6g} s"
             break
     wall = _time.perf_counter() - start
-    solution = OdeSolution(ts, interpolants) if interpolants else None
-    return StageIntegration(
+    solution = OdeSolution(ts, _Lazy(interpolants)) if interpolants else None
+    late[0] = StageIntegration(
         status=status,
         message=message,
         event=fired,
@@ -414,3 +484,4 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
         max_residual=float(max_res),
         stats=rate_solve_stats(system),
     )
+    return late[0]
