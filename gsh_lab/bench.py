@@ -47,6 +47,10 @@ from gsh_lab.solver.methods import METHODS
 
 RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 STEP_CAP = 20_000
+#: the step cap of ``--quick``: the explicit methods on the stiff scenes stop at it (the same
+#: "did not finish" points as at STEP_CAP, reached a tenth of the way: they are most of the
+#: quick run's time otherwise)
+QUICK_STEP_CAP = 2_000
 
 
 @dataclass
@@ -639,11 +643,24 @@ def run_bench(out_dir: Path, quick: bool = False, progress=print) -> dict:
 
     ``quick``: three tolerances (1e-3, 1e-6, 1e-9) and one repeat in the work-precision
     data, three stiffnesses (1e2, 1e4, 1e6 /s) in the stability map, Radau on creep only
-    in the Jacobian study, and two scenes (drained_triaxial, creep) in the model-level
-    chart: about a tenth of the full run. Every line of ``progress`` starts with how many
+    in the Jacobian study, two scenes (drained_triaxial, creep) in the model-level chart,
+    and a step cap of :data:`QUICK_STEP_CAP` (the explicit methods on the stiff scenes,
+    which cannot finish, give up sooner): about a tenth of the full run. Every line of
+    ``progress`` starts with how many
     of the points are done, of how many, and an estimate of the time left
     (:class:`gsh_lab.progress.Countdown`).
     """
+    global STEP_CAP
+    cap = STEP_CAP
+    if quick:
+        STEP_CAP = min(STEP_CAP, QUICK_STEP_CAP)
+    try:
+        return _run_bench(out_dir, quick, progress)
+    finally:
+        STEP_CAP = cap
+
+
+def _run_bench(out_dir: Path, quick: bool, progress) -> dict:
     from gsh_lab.progress import Countdown
     from gsh_lab.resources import shipped_files
 

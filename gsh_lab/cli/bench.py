@@ -23,7 +23,8 @@ OUTPUTS = ("work_precision.csv", "work_precision.json", "work_precision.png",
 @click.option("--quick", is_flag=True,
               help="About a tenth of the work: rtol 1e-3, 1e-6, 1e-9 once each, stiffness "
                    "1e2, 1e4, 1e6 /s, the Jacobian study on creep with Radau only, the "
-                   "model levels of drained_triaxial and creep.")
+                   "model levels of drained_triaxial and creep, a step cap of 2000 (the "
+                   "explicit methods on the stiff scenes give up sooner).")
 @overwrite_option
 @quiet_option
 @handles_input_errors
