@@ -652,6 +652,9 @@ class ElementSystem:
     def value(self, params, t, y, name: str, rates: bool = True) -> float:
         """One output of :meth:`observe` (the ``until`` conditions' variable), formed alone
         where it is a function of the state (no viscous stress: :data:`_STATE_VALUES`)."""
+        if name == "T_g" and len(y) > 6:  # a state (relaxational, dense flow)
+            T = float(y[6])
+            return T if T > 0.0 else 0.0
         if name in self._STATE_VALUES and not getattr(self.kernel, "viscous", False):
             if name in ("eps_xx", "eps_yy", "eps_zz", "eps_a"):
                 return 0.0 - float(y[(0, 1, 2, 2)[("eps_xx", "eps_yy", "eps_zz",
@@ -662,10 +665,16 @@ class ElementSystem:
                 self._fast = self._build_fast()
             st = None
             if self._state is not None:
-                try:
-                    st = self._state([float(a) for a in y])
-                except (ArithmeticError, ValueError, TypeError):
-                    st = None
+                yl = [float(a) for a in y]
+                last = getattr(self, "_value_last", None)
+                if last is not None and last[0] == yl:
+                    st = last[1]
+                else:
+                    try:
+                        st = self._state(yl)
+                    except (ArithmeticError, ValueError, TypeError):
+                        st = None
+                    self._value_last = (yl, st)
             if st is not None:
                 s1, s2, s3 = st[0], st[1], st[2]
                 if name == "q":

@@ -324,14 +324,14 @@ class _Lazy:
 
 
 def _dense_maker(solver, late=None):
-    """A function building the dense output of the step the solver has just taken, later:
-    what it needs of the solver's state is copied now (the next step overwrites it). For
-    the Runge-Kutta methods that saves the interpolant's construction on every step whose
-    interpolant no output and no event needs (for DOP853 also its three extra right-hand
-    sides, evaluated then, and counted); LSODA keeps its Nordsieck history; any other
-    method builds its dense output now. ``late``: a one-item list that, once the stage's
-    :class:`StageIntegration` is in it, receives the right-hand sides spent after the
-    stepping (its ``nfev``)."""
+    """``maker(solver)``: a function of the solver that, called right after a step, returns a
+    function building that step's dense output later: what it needs of the solver's state
+    is copied then (the next step overwrites it). For the Runge-Kutta methods that saves the
+    interpolant's construction on every step whose interpolant no output and no event needs
+    (for DOP853 also its three extra right-hand sides, evaluated then, and counted); LSODA
+    keeps its Nordsieck history; any other method builds its dense output at once.
+    ``late``: a one-item list that, once the stage's :class:`StageIntegration` is in it,
+    receives the right-hand sides spent after the stepping (its ``nfev``)."""
     from types import SimpleNamespace
 
     from scipy.integrate import DOP853, LSODA
@@ -344,26 +344,45 @@ def _dense_maker(solver, late=None):
                 late[0].nfev += 1
             return f(t, y)
 
-        snap = SimpleNamespace(
-            K_extended=solver.K_extended.copy(), h_previous=solver.h_previous,
-            A_EXTRA=solver.A_EXTRA, C_EXTRA=solver.C_EXTRA, n_stages=solver.n_stages,
-            fun=fun, t_old=solver.t_old, t=solver.t, y_old=solver.y_old.copy(),
-            y=solver.y.copy(), f=solver.f.copy(), n=solver.n, D=solver.D)
-        return lambda: DOP853._dense_output_impl(snap)
+        impl = DOP853._dense_output_impl
+
+        def dop853(s):
+            snap = SimpleNamespace(
+                K_extended=s.K_extended.copy(), h_previous=s.h_previous, A_EXTRA=s.A_EXTRA,
+                C_EXTRA=s.C_EXTRA, n_stages=s.n_stages, fun=fun, t_old=s.t_old, t=s.t,
+                y_old=s.y_old.copy(), y=s.y.copy(), f=s.f.copy(), n=s.n, D=s.D)
+            return lambda: impl(snap)
+
+        return dop853
     if issubclass(cls, RungeKutta):
-        snap = SimpleNamespace(K=solver.K.copy(), P=solver.P, t_old=solver.t_old, t=solver.t,
-                               y_old=solver.y_old.copy())
-        return lambda: RungeKutta._dense_output_impl(snap)
+        impl = RungeKutta._dense_output_impl
+
+        def rk(s):
+            snap = SimpleNamespace(K=s.K.copy(), P=s.P, t_old=s.t_old, t=s.t,
+                                   y_old=s.y_old.copy())
+            return lambda: impl(snap)
+
+        return rk
     if issubclass(cls, LSODA):
         from scipy.integrate._ivp.lsoda import LsodaDenseOutput
 
         integ = solver._lsoda_solver._integrator
-        order, h, n = int(integ.iwork[14]), float(integ.rwork[11]), solver.n
-        yh = np.reshape(integ.rwork[20:20 + (order + 1) * n], (n, order + 1), order="F").copy()
-        t_old, t = solver.t_old, solver.t
-        return lambda: LsodaDenseOutput(t_old, t, h, order, yh)
-    dense = solver.dense_output()
-    return lambda: dense
+        n = solver.n
+
+        def lsoda(s):
+            order, h = int(integ.iwork[14]), float(integ.rwork[11])
+            yh = np.reshape(integ.rwork[20:20 + (order + 1) * n], (n, order + 1),
+                            order="F").copy()
+            t_old, t = s.t_old, s.t
+            return lambda: LsodaDenseOutput(t_old, t, h, order, yh)
+
+        return lsoda
+
+    def other(s):
+        dense = s.dense_output()
+        return lambda: dense
+
+    return other
 
 
 def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_steps,
@@ -387,6 +406,7 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
     ts = [t0]
     interpolants = []
     late = [None]  # the StageIntegration, for the right-hand sides of later dense outputs
+    make_dense = _dense_maker(solver, late)
     status, message, fired = COMPLETED, stop_message or "reached the end of the stage", None
     rates_ok = getattr(system, "rates_ok", lambda t, y: True)
     n_steps = tiny_steps = 0
@@ -415,7 +435,7 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
                 break
         else:
             tiny_steps = 0
-        maker = _dense_maker(solver, late)
+        maker = make_dense(solver)
         dense = None
         g_new = [ev.function(t_new, y_new) for ev in events]
         hit = None
