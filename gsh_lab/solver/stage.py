@@ -255,10 +255,27 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
     t = output_times(t0, t_end, *output)
     fun = getattr(system, "rhs_grid", None) or getattr(system, "rhs_list", system.rhs)
     jac = getattr(system, "jacobian_list", system.jacobian)
+    h0, extra = 0.0, 0
+    if len(t) > 2 and t[1] - t[0] < 1e-3 * (t[-1] - t[0]):
+        # LSODA bounds its first step by the first output interval; where that is much
+        # shorter than the stage (logarithmic outputs) it would then climb for a dozen steps
+        # to the size the stepping loop starts with: the same initial step as scipy's
+        # integrators, by the same estimate (two right-hand sides, counted)
+        from scipy.integrate._ivp.common import select_initial_step
+
+        def f(t_, y_):
+            return np.asarray(fun(t_, y_), dtype=float)
+
+        try:
+            h0 = float(select_initial_step(f, t0, y0, t[-1], np.inf, f(t0, y0), 1.0, 1,
+                                           m.safety * rtol, m.safety * np.asarray(atol)))
+            extra = 2
+        except (ArithmeticError, ValueError, TypeError):
+            h0 = 0.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         Y, info = odeint(fun, y0, t, Dfun=jac, tfirst=True, rtol=m.safety * rtol,
-                         atol=m.safety * np.asarray(atol), full_output=True,
+                         atol=m.safety * np.asarray(atol), full_output=True, h0=h0,
                          mxstep=max(int(max_steps) // max(len(t) - 1, 1), 10))
     # on failure the counters of the later output rows are not defined: use the system's own
     grid_nfev[0] = int(getattr(system, "grid_calls", -1))
@@ -295,7 +312,8 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
         status=COMPLETED, message=planned_message, event=planned_event, t_start=t0,
         t_end=float(t[-1]), y_end=Y[:, -1].copy(), solution=GridSolution(t, Y),
         grid=(tuple(output), t, Y),
-        n_steps=int(info["nst"][-1]), nfev=int(info["nfe"][-1]), njev=int(info["nje"][-1]),
+        n_steps=int(info["nst"][-1]), nfev=int(info["nfe"][-1]) + extra,
+        njev=int(info["nje"][-1]),
         nlu=0, wall_time=_time.perf_counter() - start, max_residual=max_res,
         stats={**rate_solve_stats(system), "method_used": m.name},
     )
