@@ -24,9 +24,10 @@ one ``build_<variant>(constants...)`` each, returning three closures:
 * ``rates(t, y, solve)``: the state-only subexpressions, then
   ``solve(t, y, s0_1..3, L_11..L_33, N_1..3, sigma_1..3, lamT)`` (the stage's closed-form
   solve: it returns ``(v_1, v_2, v_3, phi)`` or None), then ``dy/dt`` from the same
-  subexpressions (with ``_ydot=False``: the solve's result alone). Returns None outside the physical domain (``r``, ``x - x_bar`` below
-  ``R_MIN``, ``Delta`` below ``D_MIN``, ``T_g`` at its floor where it matters): the caller then
-  uses the kernel's path (floors, Newton's method).
+  subexpressions (with ``_ydot=False``: the solve's result alone). Returns None outside
+  the physical domain (``r``, ``x - x_bar`` below ``R_MIN``, ``Delta`` below ``D_MIN``,
+  ``T_g`` at its floor where it matters): the caller then uses the kernel's path (floors,
+  Newton's method).
 * ``known(y, v_1, v_2, v_3, phi)``: ``dy/dt`` at given rates (every component
   strain-rate driven).
 * ``state(y)``: ``(sigma_1..3, x, Delta, u_s^2, alpha[, P_T])`` (compression-

@@ -7,7 +7,7 @@ scalars (state_*); principal axes per level and variant, and simple shear on the
 tensor element (tensor_*). See the generator's docstring and
 gsh_lab/models/rates.py.
 
-generator sha256: bb3f556270e024c618354bef316e8b2a97523cec60a16c4d63a0949452862283
+generator sha256: 421458aa44fe203cc1c42efe2cc6bfc455817e20870f6e4d233c4925eea5fa6f
 """
 
 # ruff: noqa
