@@ -727,8 +727,8 @@ def _integrate(scene: Scene, stage: StageSpec, system, y, t: float, events: list
             events = _batched(system, t, y, events)
         if hasattr(system, "breakdown_values"):  # one state evaluation for all of them
             events = [_one_evaluation(system, ev) for ev in events]
-        integ = integrate_stage(system, y, t, t_bound, method, scene.rtol, scene.atol,
-                                events, **kwargs)
+        integ = integrate_stage(system, y, t, t_bound, method, scene.rtol,
+                                system.kernel.absolute_tolerances(scene.atol), events, **kwargs)
         integ.stats["jacobian"] = system.jacobian_description(method)
         integ.stats["jacobian_exact"] = system.jacobian_exact
         integ.stats["jacobian_fallbacks"] = system.jacobian_fallbacks
