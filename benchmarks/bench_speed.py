@@ -61,6 +61,18 @@ from gsh_lab.lab import run_scene
 from gsh_lab.protocol.parse import load_protocol
 from gsh_lab.scene.build import build_scene
 files, passes, preload = json.loads(sys.argv[1]), int(sys.argv[2]), sys.argv[3] == "1"
+if len(sys.argv) > 4 and sys.argv[4] == "1":  # the scalar atol of the old code on every state
+    import gsh_lab.models as _models  # noqa: F401 (the levels' kernels are defined on import)
+    from gsh_lab.models.base import Kernel
+
+    def _subclasses(c):
+        for s in c.__subclasses__():
+            yield s
+            yield from _subclasses(s)
+
+    for c in [Kernel, *_subclasses(Kernel)]:
+        if "absolute_tolerances" in c.__dict__:
+            c.absolute_tolerances = lambda self, atol: atol
 if preload:  # every module of the package and scipy's integrators imported before timing
     import importlib, pkgutil
     import scipy.integrate, scipy.optimize, scipy.interpolate  # noqa: F401
@@ -210,6 +222,7 @@ def bench_scenes(old: Path, new: Path, repeat: int, passes: int, tmp: Path, say)
     names = [Path(f).stem for f in files]
     rounds = {"old": [], "new": []}
     pre = {"old": [], "new": []}  # first pass with every module imported beforehand
+    same = []  # the new tree with the old code's scalar absolute tolerance
     for r in range(repeat):
         for label, tree in (("old", old), ("new", new)) if r % 2 == 0 else (("new", new),
                                                                               ("old", old)):
@@ -218,6 +231,10 @@ def bench_scenes(old: Path, new: Path, repeat: int, passes: int, tmp: Path, say)
             rounds[label].append(json.loads(proc.stdout.strip().splitlines()[-1]))
             proc, _, _ = _child(["-c", SCENES_WORKER, json.dumps(files), "0", "1"], tree, tmp)
             pre[label].append(json.loads(proc.stdout.strip().splitlines()[-1]))
+            if label == "new":  # the same numerics as the old code (its scalar atol)
+                proc, _, _ = _child(["-c", SCENES_WORKER, json.dumps(files), str(passes), "0",
+                                     "1"], tree, tmp)
+                same.append(json.loads(proc.stdout.strip().splitlines()[-1]))
     say(f"## The {len(files)} scenes shipped with the old tree ({old.name}), both trees, "
         f"{repeat} rounds")
     say(f"old package: {rounds['old'][0]['package']}")
@@ -268,7 +285,35 @@ def bench_scenes(old: Path, new: Path, repeat: int, passes: int, tmp: Path, say)
             f"{r['us_nfev_new']:9.1f} {r['x_fast_new']:8.2f}")
     slower = [n for n, r in rows.items() if r["ratio_max"] > 1.0]
     say(f"scenes slower on the new tree in some round: {', '.join(slower) or 'none'}")
+    tot_same = [d["total_first"] for d in same]
+    warm_same = [sum(d["best"].values()) for d in same]
+    say("the new tree with the old code's scalar absolute tolerance (per-component atol off: "
+        "the same numerics on both trees):")
+    say(f"  total CPU, first pass: new/old {_spread([n / o for n, o in zip(tot_same, tot['old'])])}"
+        f"; best of {passes} passes per scene: new/old "
+        f"{_spread([n / o for n, o in zip(warm_same, warm['old'])])}")
     # per-stage nfev
+    def compare(new_run):
+        worse = []
+        for f, name in zip(files, names):
+            so = {(s[0], s[1]): s for s in rounds["old"][0]["info"][f][1]}
+            for s in new_run["info"][f][1]:
+                o = so.get((s[0], s[1]))
+                if o is None:
+                    worse.append(f"{name}: {s[0]}/{s[2]} not in the old run")
+                elif s[4] > 1.1 * o[4] and s[4] - o[4] > 2:
+                    worse.append(f"{name}: {s[0]}/{s[2]} nfev {o[4]} -> {s[4]} "
+                                 f"({o[5]} -> {s[5]})")
+                if o is not None and o[3] != s[3]:
+                    worse.append(f"{name}: {s[0]}/{s[2]} status {o[3]} -> {s[3]}")
+        return worse
+
+    n_st = sum(len(rounds["new"][0]["info"][f][1]) for f in files)
+    worse_same = compare(same[0])
+    say(f"stages with nfev above 1.1x the old tree's (or another status), of {n_st}, with the "
+        f"same numerics (scalar atol): {len(worse_same)}")
+    for w in worse_same:
+        say(f"  {w}")
     worse = []
     for f, name in zip(files, names):
         so = {(s[0], s[1]): s for s in rounds["old"][0]["info"][f][1]}
@@ -281,12 +326,18 @@ def bench_scenes(old: Path, new: Path, repeat: int, passes: int, tmp: Path, say)
                              f"({o[5]} -> {s[5]})")
             if o is not None and o[3] != s[3]:
                 worse.append(f"{name}: {s[0]}/{s[2]} status {o[3]} -> {s[3]}")
-    n_st = sum(len(rounds["new"][0]["info"][f][1]) for f in files)
-    say(f"stages with nfev above 1.1x the old tree's (or another status), of {n_st}: "
-        f"{len(worse)}")
+    say(f"... with the new tree's own tolerances (per-component atol: T_g asked more): "
+        f"{len(worse)} stages above 1.1x (total nfev "
+        f"{sum(s[4] for f in files for s in rounds['old'][0]['info'][f][1])} -> "
+        f"{sum(s[4] for f in files for s in rounds['new'][0]['info'][f][1])}; with the same "
+        f"numerics {sum(s[4] for f in files for s in same[0]['info'][f][1])})")
+    by_scene = {}
     for w in worse:
-        say(f"  {w}")
-    return {"rounds": rounds, "preloaded": pre, "rows": rows, "ratio_first": ratio_first,
+        by_scene.setdefault(w.split(":")[0], []).append(w)
+    for scene_name, ws in by_scene.items():
+        say(f"  {scene_name}: {len(ws)} stages, e.g. {ws[0].split(': ', 1)[1]}")
+    return {"rounds": rounds, "preloaded": pre, "same_numerics": same, "rows": rows,
+            "ratio_first": ratio_first,
             "ratio_preloaded": ratio_pre, "ratio_warm": ratio_warm, "stages_worse": worse}
 
 

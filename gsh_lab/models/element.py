@@ -47,6 +47,7 @@ place where strains become compression-positive.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -167,6 +168,11 @@ def _rate_basis(drives, n_stress: int):
         raise ValueError("the strain-rate drives prescribe dependent combinations")
     b = np.linalg.lstsq(C, c, rcond=None)[0] if len(rows) else np.zeros(3)
     return Vt[len(rows):].T.copy(), [float(a) for a in b]
+
+
+#: grids of at most this many states are evaluated state by state (numpy's per-call
+#: overhead is larger than the arithmetic there)
+SMALL_GRID = 24
 
 
 class ElementSystem:
@@ -536,6 +542,10 @@ class ElementSystem:
             return cache[1]
         t = np.broadcast_to(np.asarray(t, dtype=float), (Y.shape[1],))
         n = Y.shape[1]
+        if n <= SMALL_GRID:  # a few states: one by one is cheaper than numpy's overhead
+            out = self._batch_at_small(t, Y)
+            self._batch_cache = (Y, out)
+            return out
         funcs = self.kernel.rates_functions(self.Ta2, arrays=True) if hasattr(
             self.kernel, "rates_functions") else None
         if not self._fast_built:
@@ -587,6 +597,36 @@ class ElementSystem:
             out["sigma"][:, i] = sig_i
             out.setdefault("scalar", []).append(i)
         self._batch_cache = (Y, out)
+        return out
+
+    def _batch_at_small(self, t, Y):
+        """:meth:`batch_at` for a few states: :meth:`at` and the generated state per state."""
+        n = Y.shape[1]
+        if not self._fast_built:
+            self._fast = self._build_fast()
+        v, det, sigma = np.zeros((3, n)), np.ones(n), np.zeros((3, n))
+        rows, scalar = [], []
+        for i in range(n):
+            yl = [float(a) for a in Y[:, i]]
+            st_i, v_i, _ok, det_i, sig_i = self.at(float(t[i]), yl)
+            if st_i is None and self._state is not None:
+                try:
+                    st_i = self._state(yl)
+                except (ArithmeticError, ValueError, TypeError):
+                    st_i = None
+            if st_i is None:
+                scalar.append(i)
+                st_i = (math.nan,) * (8 if getattr(self.kernel, "eta10", None) is not None
+                                      else 7)
+            rows.append(st_i)
+            v[:, i] = [float(a.real) for a in v_i]
+            det[i] = float(np.real(det_i))
+            sigma[:, i] = [float(np.real(a)) for a in sig_i]
+        out = {"state": [np.array(c, dtype=float) for c in zip(*rows)]
+               if self._state is not None else None,
+               "v": v, "ok": np.ones(n, dtype=bool), "det": det, "sigma": sigma}
+        if scalar:
+            out["scalar"] = scalar
         return out
 
     def batch_residual(self, t, Y):
