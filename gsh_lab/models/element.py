@@ -493,8 +493,10 @@ class ElementSystem:
         they hold the targets, the control determinant and the total stress; ONE rate
         solve, kept for the next call at the same state (the post-step checks -- rates,
         residual, determinant -- and the outputs there share it)."""
-        yl = [float(a) for a in y]
         last = self._at_last
+        if last is not None and last[3] is y and last[0] == t:  # the same state object
+            return last[2]
+        yl = [float(a) for a in y]
         if last is not None and last[0] == t and last[1] == yl:
             return last[2]
         res = None
@@ -502,7 +504,7 @@ class ElementSystem:
         if fast is not None:  # the fast path's closed forms (at an axisymmetric state)
             got = fast.at6(t, yl)
             if got is not None:
-                self._at_last = (t, yl, got)
+                self._at_last = (t, yl, got, y)
                 return got
         if not self._fast_built:
             self._fast = self._build_fast()
@@ -527,7 +529,7 @@ class ElementSystem:
             if k.constraint_rate(c):  # the stress depends on v: at the solved rates
                 sigma = [a + b.real for a, b in zip(sigma, k.viscous_stress(c, v)[0])]
             res = (None, v, self.converged or not self.S, self._determinant(J), sigma)
-        self._at_last = (t, yl, res)
+        self._at_last = (t, yl, res, y)
         return res
 
     # -- many states at once: the events and outputs on an output grid ---------------------
@@ -657,8 +659,10 @@ class ElementSystem:
         from one generated state evaluation (kept for the next call at the same state: the
         stage's events are evaluated one after the other); None off the generated path (the
         level's own functions then)."""
-        yl = [float(a) for a in y]
         last = getattr(self, "_breakdown_last", None)
+        if last is not None and last[2] is y:  # the same state object (one step's events)
+            return last[1]
+        yl = [float(a) for a in y]
         if last is not None and last[0] == yl:
             return last[1]
         if not self._fast_built:
@@ -670,7 +674,7 @@ class ElementSystem:
             except (ArithmeticError, ValueError, TypeError):
                 st = None
         if st is None:
-            self._breakdown_last = (yl, None)
+            self._breakdown_last = (yl, None, y)
             return None
         k = self.kernel
         x, D, us2, alpha = st[3], st[4], st[5], st[6]
@@ -682,7 +686,7 @@ class ElementSystem:
             "tension": min(st[0], st[1], st[2]),
             "yield_surface": D * k.convexity - us2**0.5,
         }
-        self._breakdown_last = (yl, out)
+        self._breakdown_last = (yl, out, y)
         return out
 
     #: outputs :meth:`value` forms from the state alone (strains: from ``y`` itself)
