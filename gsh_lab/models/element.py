@@ -228,6 +228,7 @@ class ElementSystem:
         self._fast_built = False
         self._state = None  # the generated state(y) (stress, density, Delta, u_s^2, alpha)
         self._at_last = None  # (t, y, evaluation) of the last state checked (at)
+        self._state_last = None  # (y, state(y), y object) of the last state_at
         self.fast_calls = 0  # right-hand sides on the generated path
         self._last_closed = False  # was the last rate solve the closed-form one?
         self.closed_solves = 0  # rate solves in closed form
@@ -654,13 +655,12 @@ class ElementSystem:
             return np.ones(Y.shape[1])
         return self.batch_at(t, Y)["det"].real
 
-    def breakdown_values(self, t, y) -> dict[str, float] | None:
-        """The level's breakdown functions (:meth:`batch_breakdown`'s names) at one state,
-        from one generated state evaluation (kept for the next call at the same state: the
-        stage's events are evaluated one after the other); None off the generated path (the
-        level's own functions then)."""
-        last = getattr(self, "_breakdown_last", None)
-        if last is not None and last[2] is y:  # the same state object (one step's events)
+    def state_at(self, y):
+        """The generated ``state(y)`` (None off the generated path), kept for the next call
+        at the same state (the state object itself, or equal values): the events, ``until``
+        values and outputs at one state share it."""
+        last = self._state_last
+        if last is not None and last[2] is y:
             return last[1]
         yl = [float(a) for a in y]
         if last is not None and last[0] == yl:
@@ -673,6 +673,21 @@ class ElementSystem:
                 st = self._state(yl)
             except (ArithmeticError, ValueError, TypeError):
                 st = None
+        self._state_last = (yl, st, y)
+        return st
+
+    def breakdown_values(self, t, y) -> dict[str, float] | None:
+        """The level's breakdown functions (:meth:`batch_breakdown`'s names) at one state,
+        from one generated state evaluation (kept for the next call at the same state: the
+        stage's events are evaluated one after the other); None off the generated path (the
+        level's own functions then)."""
+        last = getattr(self, "_breakdown_last", None)
+        if last is not None and last[2] is y:  # the same state object (one step's events)
+            return last[1]
+        yl = [float(a) for a in y]
+        if last is not None and last[0] == yl:
+            return last[1]
+        st = self.state_at(y)
         if st is None:
             self._breakdown_last = (yl, None, y)
             return None
@@ -706,20 +721,7 @@ class ElementSystem:
                                                    "eps_a").index(name)]])
             if name == "eps_v":
                 return (0.0 - float(y[0])) + (0.0 - float(y[1])) + (0.0 - float(y[2]))
-            if not self._fast_built:
-                self._fast = self._build_fast()
-            st = None
-            if self._state is not None:
-                yl = [float(a) for a in y]
-                last = getattr(self, "_value_last", None)
-                if last is not None and last[0] == yl:
-                    st = last[1]
-                else:
-                    try:
-                        st = self._state(yl)
-                    except (ArithmeticError, ValueError, TypeError):
-                        st = None
-                    self._value_last = (yl, st)
+            st = self.state_at(y)
             if st is not None:
                 s1, s2, s3 = st[0], st[1], st[2]
                 if name == "q":
@@ -810,15 +812,8 @@ class ElementSystem:
         from gsh_lab.models.outputs import principal_outputs
 
         yl = [float(a) for a in y]
-        st = None
-        v = self.at(t, yl)[1] if rates else self._v_cache
-        if not self._fast_built:
-            self._fast = self._build_fast()
-        if self._state is not None:
-            try:
-                st = self._state(yl)
-            except (ArithmeticError, ValueError, TypeError):
-                st = None
+        v = self.at(t, y)[1] if rates else self._v_cache
+        st = self.state_at(y)
         if st is not None:
             out = principal_outputs(self, params, t, yl, st, v)
         else:
