@@ -580,7 +580,7 @@ def run_stages(scene: Scene, plan: SamplePlan, element) -> SampleResult:
             pass
         events = [
             Event(b.name, (lambda t_, y_, f=b.function: f(list(map(float, y_)))), -1,
-                  "breakdown", b.reason)
+                  "breakdown", b.reason, bound=b.bound)
             for b in element.events(y, max(rates, default=0.0), stage)
         ]
         if system.S:

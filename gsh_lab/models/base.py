@@ -60,6 +60,10 @@ class BreakdownEvent:
     name: str
     function: Callable[[Sequence[float]], float]
     reason: str
+    #: ``(i, limit)`` where the event is the state component ``i`` reaching ``limit`` from
+    #: below: a grid method checks it inside its right-hand side and gives up there at once
+    #: (the stepping loop then locates the event), instead of integrating on past it
+    bound: tuple[int, float] | None = None
 
 
 class Kernel(ABC):

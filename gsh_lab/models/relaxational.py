@@ -318,5 +318,5 @@ class RelaxationalLevel(ModelLevel):
             "T_g_runaway", runaway,
             f"T_g ran away (grew past {self.RUNAWAY_FACTOR:g} times its scale at the stage "
             "start): the held shear stress exceeds the critical one and the sample fails "
-            "(r_T < 0 in [3b-9])",
+            "(r_T < 0 in [3b-9])", bound=(6, limit),
         )]

@@ -943,7 +943,8 @@ def stage_events(level, kernel: TensorKernel, y0, rate_scale, T_a) -> list[Break
     for b in level.stage_events(kernel.base, principal, rate_scale, T_a):
         def f(y, fn=b.function):
             return fn([0.0] * 6 + [y[12]])
-        out.append(BreakdownEvent(b.name, f, b.reason))
+        bound = None if b.bound is None else (12 if b.bound[0] == 6 else b.bound[0], b.bound[1])
+        out.append(BreakdownEvent(b.name, f, b.reason, bound))
     return out
 
 

@@ -15,6 +15,7 @@ The loop is ours (not ``solve_ivp``) so that every method behaves the same:
 
 from __future__ import annotations
 
+import math
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -46,6 +47,9 @@ class Event:
     kind: str
     message: str
     batch: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None  # (t (n,), y (m, n))
+    #: ``(i, limit)``: the event is state component ``i`` reaching ``limit`` from below (a
+    #: grid method's right-hand side gives up past it; see ``BreakdownEvent.bound``)
+    bound: tuple[int, float] | None = None
 
 
 @dataclass
@@ -255,6 +259,15 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
     t = output_times(t0, t_end, *output)
     fun = getattr(system, "rhs_grid", None) or getattr(system, "rhs_list", system.rhs)
     jac = getattr(system, "jacobian_list", system.jacobian)
+    bounds = [ev.bound for ev in events if ev.bound is not None]
+    if bounds:  # past a bound the stage breaks down: odeint gives up at once (NaN)
+        unbounded, nan = fun, [math.nan] * len(y0)
+
+        def fun(t_, y_):
+            for i, limit in bounds:
+                if y_[i] >= limit:
+                    return nan
+            return unbounded(t_, y_)
     h0, extra = 0.0, 0
     if len(t) > 2 and t[1] - t[0] < 1e-3 * (t[-1] - t[0]):
         # LSODA bounds its first step by the first output interval; where that is much
