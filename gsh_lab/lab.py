@@ -37,11 +37,13 @@ import numpy as np
 from gsh_lab.material.waves import add_wave_outputs
 from gsh_lab.models.axisymmetric import reduce_system
 from gsh_lab.models.base import Kernel
+from gsh_lab.models.controls import (  # noqa: F401 (_drives: the name tests and callers use)
+    MAX_STAGE_DURATION,
+    SINGULAR_STIFFNESS_RATIO,
+)
+from gsh_lab.models.controls import stage_drives as _drives
 from gsh_lab.models.element import (
-    SPRING,
     STRAIN_RATE,
-    STRESS,
-    Drive,
     ElementSystem,
     diagonal_tensors,
     to_user,
@@ -60,12 +62,6 @@ from gsh_lab.solver.stage import COMPLETED, FAILED, SKIPPED, STOPPED, Event, int
 from gsh_lab.units import format_quantity
 
 INCOMPLETE = "incomplete"  # ran to its time bound without meeting its until condition
-#: time bound of a stage that has only 'until' conditions [s]
-MAX_STAGE_DURATION = 1e9
-#: a stress-controlled stage stops when det(d sigmadot_S / d v_S) has fallen to this fraction
-#: of its value at the stage start: the rates needed to hold the stress are then ~1/ratio
-#: times the initial ones, i.e. the sample is at its peak (mixed control turns singular)
-SINGULAR_STIFFNESS_RATIO = 1e-3
 #: stability events suspended while an ``unjammed`` sample has not jammed yet (it starts on,
 #: and at first moves outside, the yield surface [2b-3]: that is how it jams)
 UNJAMMED_SUSPENDED = frozenset({"yield_surface", "Delta_vanished", "tension"})
@@ -117,46 +113,12 @@ RATE_DEPENDENT = frozenset({"T_g", "viscous_shear_stress", "viscous_pressure"})
 
 
 def observe(system: ElementSystem, params, t: float, y, rates: bool = True) -> dict[str, float]:
-    """All scalar outputs at one state (compression-positive, SI). With ``rates=False``
-    the strain rates are not solved (the cached ones stand in): only outputs outside
+    """All scalar outputs at one state (compression-positive, SI): the element's own
+    (:meth:`gsh_lab.models.element.ElementSystem.observe`,
+    :meth:`gsh_lab.models.tensor.TensorElementSystem.observe`). With ``rates=False`` the
+    strain rates are not solved (the cached ones stand in): only outputs outside
     :data:`RATE_DEPENDENT` are then exact."""
-    if getattr(system, "computes_outputs", False):  # the tensor element: own outputs
-        return system.observe(params, t, y, rates)
-    k = system.kernel
-    y = list(map(float, y))
-    c = k.prepare(y, system.Ta2)
-    if rates:
-        v, _, _, _ = system.solve_rates(t, y, c, guess=system._v_cache)
-    else:
-        v = system._v_cache
-    s1, s2, s3 = (float(s) for s in k.stress(c))
-    visc = k.viscous_stress(c, v)
-    if visc is not None:  # dense flow: the total stress includes the viscous one at rates v
-        s1, s2, s3 = (a + float(b.real) for a, b in zip((s1, s2, s3), visc[0]))
-    e1, e2, e3 = (float(e) for e in to_user(y[:3]))
-    obs = {k_: float(val) for k_, val in k.observe(c, v).items()}
-    x = obs["density_ratio"]
-    p = (s1 + s2 + s3) / 3.0
-    sr = 0.5 * (s1 + s2)
-    q = s3 - sr
-    er = 0.5 * (e1 + e2)
-    out = {
-        "time": t,
-        "eps_xx": e1, "eps_yy": e2, "eps_zz": e3,
-        "eps_a": e3, "eps_r": er, "eps_v": e1 + e2 + e3, "eps_q": 2.0 / 3.0 * (e3 - er),
-        "eps_a_engineering": -math.expm1(-e3),
-        "sigma_xx": s1, "sigma_yy": s2, "sigma_zz": s3, "sigma_a": s3, "sigma_r": sr,
-        "p": p, "q": q,
-        "sigma_s": math.sqrt((s1 - p) ** 2 + (s2 - p) ** 2 + (s3 - p) ** 2),
-        "stress_ratio": q / p,
-        "q_over_sigma_r": q / sr,
-        "void_ratio": params.void_ratio(x),
-        "eps_device": system.device_strain(t, y)[2],
-    }
-    out.update(obs)
-    out["_v"] = [-float(a.real) for a in v]  # compression-positive strain rates
-    out["_u"] = [-float(a) for a in y[3:6]]  # compression-positive elastic strain
-    return out
+    return system.observe(params, t, y, rates)
 
 
 def _stationary_event(cond: Condition, system, params) -> Event:
@@ -218,96 +180,6 @@ def _condition_event(cond: Condition, system, params) -> Event:
         f"until_{cond.variable}", g, direction, "until",
         f"until condition met: {cond.variable} {verb} {shown}",
     )
-
-
-def _drives(stage: StageSpec, stress_now, strain_now=(0.0, 0.0, 0.0)) -> list[Drive]:
-    """Drives of a stage starting at ``stress_now`` and ``strain_now`` (compression-positive;
-    the strain is needed by a spring only)."""
-    if stage.measures:
-        return _measure_drives(stage, stress_now, strain_now)
-    xx, _, zz = stage.controls
-    if xx.kind == "p":  # radial components adjust so that p is held and sigma_xx = sigma_yy
-        p_now = sum(stress_now) / 3.0
-        return [
-            Drive(STRESS, 0.0, 0.0, weights=(1.0, -1.0, 0.0)),
-            Drive(STRESS, 0.0, p_now if xx.value is None else xx.value,
-                  weights=(1 / 3, 1 / 3, 1 / 3)),
-            _drives_one(zz, stress_now[2], strain_now[2]),
-        ]
-    if xx.kind == "volume":  # isochoric: radial rates -axial/2
-        return [Drive(STRAIN_RATE, rate=-zz.value / 2.0)] * 2 + [_drives_one(zz, stress_now[2])]
-    return [_drives_one(ctl, stress_now[comp], strain_now[comp])
-            for comp, ctl in enumerate(stage.controls)]
-
-
-#: weights of the stress measures over (sigma_xx, sigma_yy, sigma_zz) (sigma_s: times sign(q))
-MEASURE_WEIGHTS = {"p": (1 / 3, 1 / 3, 1 / 3), "q": (-0.5, -0.5, 1.0), "axial": (0.0, 0.0, 1.0)}
-_SQRT_2_3 = math.sqrt(2.0 / 3.0)
-
-
-def _stress_measure(name: str, ctl, stress_now) -> Drive:
-    """A stress drive holding (or ramping) the measure ``name`` from its value at the stage
-    start. ``sigma_s = sqrt(2/3) |q|`` in a triaxial stage: held through ``sqrt(2/3) sign(q) q``
-    (``sign(0) = +1``), which equals ``sigma_s`` while ``q`` keeps its sign."""
-    if name == "sigma_s":
-        q = stress_now[2] - 0.5 * (stress_now[0] + stress_now[1])
-        sign = -1.0 if q < 0.0 else 1.0
-        w = tuple(sign * _SQRT_2_3 * a for a in MEASURE_WEIGHTS["q"])
-    else:
-        w = MEASURE_WEIGHTS[name]
-    now = sum(a * b for a, b in zip(w, stress_now))
-    if ctl.kind == "stress":
-        return Drive(STRESS, 0.0, now if ctl.value is None else ctl.value, weights=w,
-                     label=name)
-    return Drive(STRESS, ctl.value, now, weights=w, label=name)  # stress_rate
-
-
-def _measure_drives(stage: StageSpec, stress_now, strain_now) -> list[Drive]:
-    """Drives of a triaxial stage given by two measures (``stage.measures``; see
-    docs/protocol.md, "Combined controls"). The radial components are controlled alike:
-    by their own control if ``radial`` is one of the two, else by a row that keeps them
-    equal -- their stress difference held (zero in a triaxial sample) where every other row
-    is a stress, their strain rates equal where a strain measure is one of the rows."""
-    by = {m.measure: m.control for m in stage.measures}
-    xx, _, zz = stage.controls  # strain rates that two strain measures fix are known here
-    vol = by.get("volume")
-    stress_names = [n for n in ("axial", "p", "q", "sigma_s")
-                    if n in by and (n != "axial" or by[n].kind != "strain_rate")]
-    if xx.kind == "strain_rate" and zz.kind == "strain_rate":  # two strain measures
-        return [Drive(STRAIN_RATE, rate=xx.value)] * 2 + [Drive(STRAIN_RATE, rate=zz.value)]
-    if "radial" in by:
-        r = by["radial"]
-        radial = [_drives_one(r, stress_now[i], strain_now[i]) for i in (0, 1)]
-        if vol is not None:  # radial stress + volume: the volume row
-            return radial + [Drive(STRAIN_RATE, rate=vol.value, weights=(1.0, 1.0, 1.0),
-                                   label="volume")]
-        return radial + [_stress_measure(stress_names[0], by[stress_names[0]], stress_now)]
-    if vol is not None:  # a stress measure and the volume: radial strain rates equal
-        name = stress_names[0]
-        return [Drive(STRAIN_RATE, rate=vol.value, weights=(1.0, 1.0, 1.0), label="volume"),
-                Drive(STRAIN_RATE, rate=0.0, weights=(1.0, -1.0, 0.0),
-                      label="eps_xx - eps_yy"),
-                _stress_measure(name, by[name], stress_now)]
-    symmetric = Drive(STRESS, 0.0, stress_now[0] - stress_now[1], weights=(1.0, -1.0, 0.0),
-                      label="sigma_xx - sigma_yy")
-    if "axial" in by and by["axial"].kind == "strain_rate":  # axial rate + a stress measure
-        name = stress_names[0]
-        return [_stress_measure(name, by[name], stress_now), symmetric,
-                Drive(STRAIN_RATE, rate=by["axial"].value)]
-    first, second = stress_names  # two stress measures (axial stress counts as one)
-    return [_stress_measure(first, by[first], stress_now), symmetric,
-            _stress_measure(second, by[second], stress_now)]
-
-
-def _drives_one(ctl, stress_now_comp, strain_now_comp=0.0) -> Drive:
-    if ctl.kind == "spring":
-        return Drive(SPRING, rate=ctl.value, target=stress_now_comp, stiffness=ctl.stiffness,
-                     strain0=strain_now_comp)
-    if ctl.kind == "strain_rate":
-        return Drive(STRAIN_RATE, rate=ctl.value)
-    if ctl.kind == "stress":
-        return Drive(STRESS, rate=0.0, target=stress_now_comp if ctl.value is None else ctl.value)
-    return Drive(STRESS, rate=ctl.value, target=stress_now_comp)  # stress_rate
 
 
 def run_sample(scene: Scene, plan: SamplePlan) -> SampleResult:

@@ -968,7 +968,8 @@ def tensor_drives(stage, stress_now) -> list[Drive]:
     engineering ``dgamma_xy/dt``), ``sigma_yy`` held (``normal: stress``) or ``eps_yy``
     at rate 0 (``normal: height``); the other four components at rate 0. Any other
     stage: its ``xx, yy, zz`` controls as on the principal-axes path
-    (:func:`gsh_lab.lab._drives`), the shear components ``yz, xz, xy`` at rate 0.
+    (:func:`gsh_lab.models.controls.stage_drives`), the shear components ``yz, xz, xy`` at
+    rate 0.
     """
     sh = getattr(stage, "shear", None)
     if sh is not None:
@@ -978,7 +979,7 @@ def tensor_drives(stage, stress_now) -> list[Drive]:
             target = stress_now[1] if sh.normal_stress is None else sh.normal_stress
             drives[1] = Drive(STRESS, rate=0.0, target=target)
         return drives
-    from gsh_lab.lab import _drives
+    from gsh_lab.models.controls import stage_drives as _drives
 
     out = []
     for dr in _drives(stage, list(stress_now[:3])):
@@ -993,7 +994,7 @@ def planned_end(stage, system, y, t: float, events):
     duration, or an ``until`` crossing of time or of a strain-rate driven component (its
     strain is linear in time: ``eps_xx``.. ``eps_zz``, ``eps_a``, ``eps_xy``, ``gamma_xy``),
     whichever comes first; None otherwise (as :func:`gsh_lab.lab._planned_end`)."""
-    from gsh_lab.lab import MAX_STAGE_DURATION
+    from gsh_lab.models.controls import MAX_STAGE_DURATION
 
     ends = []
     if stage.duration is not None:
@@ -1034,7 +1035,7 @@ def _batched_events(system, t: float, y, events):
     determinant) for the output grid."""
     from dataclasses import replace
 
-    from gsh_lab.lab import SINGULAR_STIFFNESS_RATIO
+    from gsh_lab.models.controls import SINGULAR_STIFFNESS_RATIO
 
     names = system.BREAKDOWN_NAMES
     out = []
@@ -1096,7 +1097,7 @@ class TensorElement:
         return self.breakdown + stage_events(self.level, self.kernel, y, rate_scale, stage.T_a)
 
     def integrate(self, stage, system, y, t, events):
-        from gsh_lab.lab import MAX_STAGE_DURATION
+        from gsh_lab.models.controls import MAX_STAGE_DURATION
         from gsh_lab.solver.methods import METHODS
         from gsh_lab.solver.stage import integrate_stage
 

@@ -853,7 +853,7 @@ def predicted_problems(scene: Scene) -> list[str]:
 def _first_stage_checks(scene: Scene) -> list[str]:
     """The stage-start checks of the run on each sample's first stage (its start state is
     known exactly): rates that hold its held stresses must exist."""
-    from gsh_lab.lab import _drives
+    from gsh_lab.models.controls import stage_drives as _drives
     from gsh_lab.models.element import ElementSystem
     from gsh_lab.models.tensor import uses_tensor_element
 
