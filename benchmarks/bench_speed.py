@@ -27,9 +27,10 @@ rounds is printed):
   wall and CPU time (the full one takes tens of minutes on the old tree; not in the
   default parts).
 
-    python benchmarks/bench_speed.py OLD_TREE [--parts scenes,fast,sweep,bench-quick,bench]
-                                     [--repeat 3] [--passes 3] [--runs 1000] [-j 2]
-                                     [-o docs/bench/speed.txt]
+    python benchmarks/bench_speed.py OLD_TREE [--parts scenes,new-scenes,fast,sweep,
+                                     bench-quick,bench] [--repeat 3] [--passes 3]
+                                     [--runs 1000] [-j 2] [--sweep-repeat 1]
+                                     [--bench-repeat 1] [-o docs/bench/speed.txt]
 
 ``OLD_TREE`` is a source tree of the package to compare with (a checkout or an extracted
 commit: its ``gsh_lab`` package and ``protocols/`` folder at the top); it is imported
@@ -89,7 +90,8 @@ def one(path):
     result = run_scene(scene)
     cpu = time.process_time() - t0
     stages = [[s.plan.spec.name, st.index, st.spec.name, st.status,
-               int(st.stats.get("nfev", 0)), str(st.stats.get("method_used", ""))]
+               int(st.stats.get("nfev", 0)), str(st.stats.get("method_used", "")),
+               str(st.stats.get("jacobian", ""))]
               for s in result.samples for st in s.stages]
     return cpu, scene.level.name, stages
 
@@ -283,6 +285,31 @@ def bench_scenes(old: Path, new: Path, repeat: int, passes: int, tmp: Path, say)
         say(f"{name:28s} {r['level']:12s} {r['old_ms']:8.1f} {r['new_ms']:8.1f} "
             f"{r['ratio']:8.3f} {r['nfev_old']:7d} {r['nfev_new']:7d} {r['us_nfev_old']:9.1f} "
             f"{r['us_nfev_new']:9.1f} {r['x_fast_new']:8.2f}")
+    # the element's cost per right-hand side, all in, against the fast path's (same process)
+    def element(f):
+        jac = [s[6] for s in rounds["new"][0]["info"][f][1] if s[4]]
+        if jac and all("axisymmetric" in j for j in jac):
+            return "fast path"
+        if any("tensor" in j for j in jac):
+            return "tensor"
+        return "general"
+
+    kinds = {f: element(f) for f in files}
+    for kind, floor in (("general", 2.0), ("tensor", 4.0)):
+        members = [f for f in files if kinds[f] == kind]
+        if not members:
+            continue
+        per_round = []
+        for d in rounds["new"]:
+            cpu = sum(d["best"][f] for f in members)
+            nfev = sum(sum(st[4] for st in d["info"][f][1]) for f in members)
+            fast = d["best"][fast_key] / max(sum(st[4] for st in d["info"][fast_key][1]), 1)
+            per_round.append(cpu / nfev / fast)
+        worst = max(rows[Path(f).stem]["x_fast_new"] for f in members)
+        say(f"{kind} element ({len(members)} scenes): CPU per nfev, all scenes together, / the "
+            f"fast path's: {_spread(per_round)} (floor <= {floor:g}); the worst scene "
+            f"{worst:.2f}")
+    say(f"(fast path: {', '.join(Path(f).stem for f in files if kinds[f] == 'fast path')})")
     slower = [n for n, r in rows.items() if r["ratio_max"] > 1.0]
     say(f"scenes slower on the new tree in some round: {', '.join(slower) or 'none'}")
     tot_same = [d["total_first"] for d in same]
@@ -456,6 +483,8 @@ def main(argv=None):
     ap.add_argument("--passes", type=int, default=3, help="extra passes per scene (best of)")
     ap.add_argument("--runs", type=int, default=1000, help="runs of the creep sweep")
     ap.add_argument("-j", "--jobs", type=int, default=2, help="workers of the sweep")
+    ap.add_argument("--sweep-repeat", type=int, default=1, help="rounds of the sweep")
+    ap.add_argument("--bench-repeat", type=int, default=1, help="rounds of bench --quick")
     ap.add_argument("-o", "--output", type=Path, default=None,
                     help="also write the report here (and a .json beside it)")
     args = ap.parse_args(argv)
@@ -479,10 +508,11 @@ def main(argv=None):
             elif part == "fast":
                 result[part] = bench_fast(old, ROOT, args.repeat, tmp, say)
             elif part == "sweep":
-                result[part] = bench_sweep(old, ROOT, args.repeat, args.runs, args.jobs, tmp, say)
+                result[part] = bench_sweep(old, ROOT, args.sweep_repeat, args.runs, args.jobs,
+                                           tmp, say)
             elif part in ("bench-quick", "bench"):
-                result[part] = bench_bench(old, ROOT, args.repeat if part == "bench-quick" else 1,
-                                           part == "bench-quick", tmp, say)
+                result[part] = bench_bench(old, ROOT, args.bench_repeat if part == "bench-quick"
+                                           else 1, part == "bench-quick", tmp, say)
             else:
                 ap.error(f"unknown part {part!r}")
             say()
