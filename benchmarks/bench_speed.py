@@ -27,10 +27,17 @@ rounds is printed):
   wall and CPU time (the full one takes tens of minutes on the old tree; not in the
   default parts).
 
+The children keep compiled bytecode (``PYTHONPYCACHEPREFIX`` in a temporary folder, filled
+for both trees before anything is timed), as an installed package does: an environment with
+``PYTHONDONTWRITEBYTECODE`` would otherwise compile every module afresh in every process
+(the 437 kB of generated partials alone take 0.15 s), the same for both trees
+(``--no-bytecode-cache``: the environment as it is).
+
     python benchmarks/bench_speed.py OLD_TREE [--parts scenes,new-scenes,fast,sweep,
                                      bench-quick,bench] [--repeat 3] [--passes 3]
                                      [--runs 1000] [-j 2] [--sweep-repeat 1]
-                                     [--bench-repeat 1] [-o docs/bench/speed.txt]
+                                     [--bench-repeat 1] [--no-bytecode-cache]
+                                     [-o docs/bench/speed.txt]
 
 ``OLD_TREE`` is a source tree of the package to compare with (a checkout or an extracted
 commit: its ``gsh_lab`` package and ``protocols/`` folder at the top); it is imported
@@ -160,9 +167,28 @@ print(json.dumps({"run_sample": min(runs), "bare_odeint": min(bares),
 """
 
 
+#: where the children keep compiled bytecode (``None``: the environment's own setting)
+PYCACHE: Path | None = None
+
+#: imports every module of the package and scipy's integrators (compiles their bytecode)
+IMPORT_ALL = r"""
+import importlib, pkgutil
+import gsh_lab
+import scipy.integrate, scipy.optimize, scipy.interpolate  # noqa: F401
+for m in pkgutil.walk_packages(gsh_lab.__path__, "gsh_lab."):
+    try:
+        importlib.import_module(m.name)
+    except Exception:
+        pass
+"""
+
+
 def _env(tree: Path) -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(tree)
+    if PYCACHE is not None:  # bytecode compiled once and kept, as in an installed package
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = str(PYCACHE)
     for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         env[k] = "1"
     return env
@@ -458,7 +484,7 @@ def bench_bench(old: Path, new: Path, repeat: int, quick: bool, tmp: Path, say) 
     for r in range(repeat):
         for label, tree in (("old", old), ("new", new)) if r % 2 == 0 else (("new", new),
                                                                               ("old", old)):
-            folder = tmp / f"bench_{label}"
+            folder = tmp / f"bench_{label}_{'quick' if quick else 'full'}_{r}"  # a new one
             proc, wall, cpu = _child(["-m", "gsh_lab", "bench", "-o", str(folder)]
                                      + (["--quick"] if quick else []), tree, tmp)
             out[label].append({"wall": wall, "cpu": cpu, "exit": proc.returncode})
@@ -485,6 +511,9 @@ def main(argv=None):
     ap.add_argument("-j", "--jobs", type=int, default=2, help="workers of the sweep")
     ap.add_argument("--sweep-repeat", type=int, default=1, help="rounds of the sweep")
     ap.add_argument("--bench-repeat", type=int, default=1, help="rounds of bench --quick")
+    ap.add_argument("--no-bytecode-cache", action="store_true",
+                    help="the environment's bytecode setting as it is (by default the children "
+                         "keep compiled bytecode in a temporary folder, filled before timing)")
     ap.add_argument("-o", "--output", type=Path, default=None,
                     help="also write the report here (and a .json beside it)")
     args = ap.parse_args(argv)
@@ -500,6 +529,18 @@ def main(argv=None):
     result = {}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        global PYCACHE
+        if not args.no_bytecode_cache:  # both trees compiled before anything is timed
+            PYCACHE = tmp / "pycache"
+            for tree in (old, ROOT):
+                _child(["-c", IMPORT_ALL], tree, tmp)
+        if PYCACHE is None:
+            env = os.environ.get("PYTHONDONTWRITEBYTECODE", "")
+            say(f"bytecode: the environment's setting (PYTHONDONTWRITEBYTECODE={env!r})")
+        else:
+            say("bytecode: compiled once per tree before timing, and kept "
+                "(PYTHONPYCACHEPREFIX in a temporary folder)")
+        say()
         for part in parts:
             if part == "scenes":
                 result[part] = bench_scenes(old, ROOT, args.repeat, args.passes, tmp, say)

@@ -7,10 +7,22 @@ stress-controlled components are solved inside the right-hand side so that
 
     d sigma_i/dt = target_rate_i  [+ kappa (target_i(t) - sigma_i)]   for every stress-controlled i,
 
-by Newton's method on the level's analytic ``d sigma/dt`` and ``d(d sigma/dt)/dv``
-(warm-started from the previous solution; it converges in one or two
-iterations). ``kappa`` [1/s] is an optional drift correction, 0 by default:
-with it off the constraint residual measures the integration error alone.
+in closed form where the level's stress rate has the structure
+``s0 + L v + N phi(v)`` (:mod:`gsh_lab.models.rates`: every level but the
+dense-flow level with a viscous stress), by Newton's method on the level's
+analytic ``d sigma/dt`` and ``d(d sigma/dt)/dv`` otherwise and as the checked
+fallback (counted per stage: ``rate_solves_closed``, ``newton_fallbacks``).
+``kappa`` [1/s] is an optional drift correction, 0 by default: with it off the
+constraint residual measures the integration error alone.
+
+The right-hand side the solvers call is generated (:mod:`gsh_lab.models._rates_generated`,
+``tools/generate_element_rates.py``: the stress rate's structure, the stage's closed-form
+solve as a callback, then ``dy/dt``) wherever the state lies in the physical domain; the
+kernel's hand-written equations (with their floors) remain the reference and the path
+elsewhere. One rate solve per checked state (:meth:`ElementSystem.at`) serves the checks
+after a step (rates, residual, control determinant) and the outputs there; on an output
+grid the checks, events and outputs are vectorised (:meth:`ElementSystem.batch_at`,
+:meth:`ElementSystem.collect_batch`; :mod:`gsh_lab.models.outputs`).
 
 The Jacobian handed to implicit solvers (:meth:`ElementSystem.jacobian`) is
 exact: the partial derivatives of the level's equations at fixed rates are
@@ -518,6 +530,7 @@ class ElementSystem:
                 else:
                     out = self._solve_only(t, yl)  # the closed-form solve: det, the stress
                     if out is not None:
+                        self.closed_solves += 1
                         res = (None, list(out[:3]), True, self._solver.det,
                                self._solver.sigma)
             except (ArithmeticError, ValueError, TypeError):
@@ -583,6 +596,7 @@ class ElementSystem:
 
                     rates(t, rows, solve, _guard=False)
                     v, det, ok = got["v"], got["det"], got["ok"]
+                    self.closed_solves += int(np.count_nonzero(ok))
                 D = st[4]
                 x = st[3]
                 ok = ok & (x - self.kernel.xb >= 1e-12) & (1.0 - x >= 1e-12) & (D >= 1e-15)
@@ -904,6 +918,8 @@ class ElementSystem:
                 out = None  # the kernel's path decides (floors, Newton's method)
             if out is not None:
                 self.fast_calls += 1
+                if self.S:  # (the closed-form solve inside the generated right-hand side)
+                    self.closed_solves += 1
                 self._v_cache = out[:3]
                 self._v_at = (t, y.tobytes(), True)
                 self.converged = True

@@ -38,8 +38,13 @@ engineering shears): ``eps_xx .. eps_xy`` (6), ``u_xx .. u_xy`` (6), ``[T_g]``.
 Controls
 --------
 Every component is strain-rate or stress controlled (:class:`TensorElementSystem`,
-the tensor counterpart of :class:`gsh_lab.models.element.ElementSystem`, solved by
-Newton's method on the analytic ``d sigmadot/d v`` in the same way). Simple shear
+the tensor counterpart of :class:`gsh_lab.models.element.ElementSystem`: the held
+stresses' rates in closed form on the structure ``s0 + L v + N phi(v)`` of
+:meth:`TensorKernel.rate_structure` (:mod:`gsh_lab.models.rates`, Voigt components with
+their multiplicities), Newton's method on the analytic ``d sigmadot/d v`` as the
+fallback). Simple shear runs on a generated right-hand side
+(:mod:`gsh_lab.models._tensor_rates_generated`) with ``odeint`` over its output grid
+(the end is known: ``gamma_xy`` is driven), events and outputs vectorised there. Simple shear
 (:func:`tensor_drives`) drives ``eps_xy`` at half the engineering shear rate
 ``dgamma_xy/dt`` the protocol gives, keeps ``eps_xx``, ``eps_zz``, ``eps_yz``,
 ``eps_xz`` at rate 0, and holds either ``sigma_yy`` (the normal stress) or the
@@ -58,7 +63,9 @@ statistics (``jacobian``) say which.
 
 :class:`TensorElement` runs a sample's stages on this element through the stage loop
 shared with the principal-axes element (:func:`gsh_lab.lab.run_stages`);
-:func:`gsh_lab.lab.run_sample` picks it when :func:`uses_tensor_element`.
+:func:`gsh_lab.lab.run_sample` picks it when :func:`uses_tensor_element`. (This module
+does not import :mod:`gsh_lab.lab`: the drives of a stage are in
+:mod:`gsh_lab.models.controls`.)
 """
 
 from __future__ import annotations
@@ -555,6 +562,8 @@ class TensorElementSystem:
                 out = None
             if out is not None:
                 self.fast_calls += 1
+                if self.S:  # (the closed-form solve inside the generated right-hand side)
+                    self.closed_solves += 1
                 self._v_cache = out[:6]
                 self.converged = True
                 return out
@@ -586,6 +595,8 @@ class TensorElementSystem:
                 if st is not None:
                     out = self._fast(t, yl)
                     if out is not None:
+                        if self.S:
+                            self.closed_solves += 1
                         res = (st, out[:6], True, self._solver.det if self.S else 1.0, st[:6])
             except (ArithmeticError, ValueError, TypeError):
                 res = None
@@ -706,6 +717,7 @@ class TensorElementSystem:
 
                     rates(t, rows, solve, _guard=False)
                     v, det, ok = got["v"], got["det"], got["ok"]
+                    self.closed_solves += int(np.count_nonzero(ok))
                 x, D = st[6], st[7]
                 k = self.kernel.base
                 ok = ok & (x - k.xb >= 1e-12) & (1.0 - x >= 1e-12) & (D >= 1e-15)

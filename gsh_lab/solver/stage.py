@@ -10,7 +10,12 @@ The loop is ours (not ``solve_ivp``) so that every method behaves the same:
   or loses a stress target, the stage ends with status ``failed`` or
   ``stopped`` and **everything integrated up to the last good step is kept**.
 * outputs are sampled afterwards from the stored dense output, so a stage that
-  ends at an event still has evenly spaced output ending exactly there.
+  ends at an event still has evenly spaced output ending exactly there (a step's
+  interpolant is built only where an output or an event needs it: :func:`_dense_maker`).
+* a grid method (``odeint`` over the output grid) checks every event on the grid at
+  once (vectorised where the event gives a ``batch`` function); a breakdown with a
+  ``bound`` makes its right-hand side give up at once; logarithmic outputs get the
+  stepping loop's first step.
 """
 
 from __future__ import annotations
