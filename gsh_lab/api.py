@@ -5,7 +5,7 @@ Exported from the package (``import gsh_lab``)::
     gsh_lab.run(protocol, *, params=None, set=None, level=None, method=None, rtol=None,
                 output=None, overwrite=False) -> Result
     gsh_lab.open_result(path, run=None) -> Result
-    gsh_lab.sweep(sweep, output, *, jobs=None, seed=None, layout="auto", ...) -> Sweep
+    gsh_lab.sweep(sweep, output, *, jobs=None, seed=None, chunk=None, ...) -> Sweep
     gsh_lab.open_sweep(path) -> Sweep
 
 :class:`~gsh_lab.result.reader.Result` (samples and stages by name, arrays with units,
@@ -75,9 +75,15 @@ def load(protocol):
     if not isinstance(protocol, str):
         raise InputError(f"expected a path, a shipped protocol's name, YAML text or a mapping, "
                          f"got {type(protocol).__name__}", "protocol")
-    if "\n" in protocol or (":" in protocol and not Path(protocol).exists()):
+    if _is_text(protocol):
         return parse_protocol_text(protocol, "<protocol text>", Path.cwd())
     return load_protocol(protocol)
+
+
+def _is_text(protocol) -> bool:
+    """A protocol given as YAML text (not as a path or a shipped protocol's name)."""
+    return isinstance(protocol, str) and (
+        "\n" in protocol or (":" in protocol and not Path(protocol).exists()))
 
 
 def command_line(protocol, output, params=None, overrides=None, level=None, method=None,
@@ -87,8 +93,7 @@ def command_line(protocol, output, params=None, overrides=None, level=None, meth
     ``<protocol text>``/``<protocol mapping>`` (its text is in ``protocol_text``)."""
     if isinstance(protocol, Mapping):
         name = "<protocol mapping>"
-    elif isinstance(protocol, (str, Path)) and ("\n" in str(protocol) or (
-            ":" in str(protocol) and not Path(protocol).exists())):
+    elif _is_text(protocol):
         name = "<protocol text>"
     else:
         name = str(getattr(protocol, "source", protocol))
@@ -124,40 +129,39 @@ def run(protocol, *, params=None, set=None, level=None, method=None, rtol=None, 
     (``result.status == "breakdown"``), as the command's exit code 1 does.
     """
     from gsh_lab.lab import run_scene
+    from gsh_lab.result.reader import result_from_run
     from gsh_lab.scene.build import build_scene
 
     overrides = _overrides(set)
-    if output is not None:
+    if output is not None:  # before any computation, as gsh-lab run checks it
+        from gsh_lab.fileio import check_writable
+
         output = Path(output)
         if output.exists() and not overwrite:
             raise InputError("output exists; pass overwrite=True to replace it", str(output))
-        if not output.parent.exists():
-            raise InputError(f"folder {output.parent} does not exist", str(output))
+        check_writable(output)
     prot = load(protocol)
     scene = build_scene(prot, params, overrides, level, method, rtol)
     result = run_scene(scene, progress)
     command = command_line(protocol if not hasattr(protocol, "source") else prot,
                            output if output is not None else "OUT.h5", params, overrides,
                            level, method, rtol)
+    res = result_from_run(result, command)  # the file's bytes, built once in memory
     if output is not None:
-        from gsh_lab.result.hdf5 import write_result
-
-        write_result(output, result, command=command)
-        return open_result(output)
-    from gsh_lab.result.reader import result_from_run
-
-    return result_from_run(result, command)
+        res.save(output, overwrite=overwrite)
+        res.path = output
+    return res
 
 
 def sweep(sweep, output, *, jobs: int | None = None, seed: int | None = None,  # noqa: F811
-          layout: str = "auto", chunk: int | None = None, resume: bool = False,
-          overwrite: bool = False, progress: bool = False, client=None) -> Sweep:
+          chunk: int | None = None, resume: bool = False, overwrite: bool = False,
+          progress: bool = False, client=None) -> Sweep:
     """Run a sweep (a sweep file's path, its YAML text or a mapping; ``docs/sweep.md``)
     into the HDF5 file ``output``; returns the :class:`~gsh_lab.result.summary.Sweep`.
 
     ``jobs``: local worker processes (default every core); ``client``: a
-    ``distributed.Client`` instead; ``seed``, ``layout``, ``chunk``, ``resume``,
-    ``overwrite``: as the command's options; ``progress``: the progress line on stderr.
+    ``distributed.Client`` instead; ``seed``, ``chunk``, ``resume``, ``overwrite``: as
+    the command's options; ``progress``: the progress line on stderr.
     Runs that break down or cannot be built are recorded with their reason (see
     ``Sweep.summary.failures()``), as with ``gsh-lab sweep``.
     """
@@ -178,7 +182,9 @@ def sweep(sweep, output, *, jobs: int | None = None, seed: int | None = None,  #
         spec = load_sweep(sweep, seed=seed)
     if jobs is not None and jobs < 1:
         raise InputError(f"jobs must be at least 1, got {jobs}", "jobs")
+    from gsh_lab.progress import SweepProgress
+
     run_sweep(spec, output, workers=jobs, client=client, resume=resume, overwrite=overwrite,
-              progress=progress, command=f"gsh_lab.sweep({str(sweep)[:60]!r}, {str(output)!r})",
-              layout=layout, chunk_size=chunk)
+              progress=SweepProgress() if progress else None, chunk_size=chunk,
+              command=f"gsh_lab.sweep({str(sweep)[:60]!r}, {str(output)!r})")
     return open_sweep(output)

@@ -58,7 +58,15 @@ from gsh_lab.scene.build import (
     StageLevel,
 )
 from gsh_lab.solver.methods import METHODS
-from gsh_lab.solver.stage import COMPLETED, FAILED, SKIPPED, STOPPED, Event, integrate_stage
+from gsh_lab.solver.stage import (
+    COMPLETED,
+    FAILED,
+    SKIPPED,
+    STOPPED,
+    Event,
+    integrate_stage,
+    numerical_reason,
+)
 from gsh_lab.units import format_quantity
 
 INCOMPLETE = "incomplete"  # ran to its time bound without meeting its until condition
@@ -473,7 +481,8 @@ def run_stages(scene: Scene, plan: SamplePlan, element) -> SampleResult:
             integ = element.integrate(stage, system, y, t, events)
         except (ArithmeticError, ValueError) as exc:  # a safety net: report, never crash
             results.append(StageResult(
-                stage, index, FAILED, f"numerical error at the stage start: {exc}", None,
+                stage, index, FAILED,
+                f"numerical error at the stage start: {numerical_reason(exc)}", None,
                 stats=level_stats))
             failed = True
             continue

@@ -97,7 +97,10 @@ def parse_quantity(value: object, dimension: str, path: str | None = None) -> fl
                 f"missing unit: expected a {_describe(dimension)} such as '{_example(dimension)}'",
                 path=path,
             )
-        return _finite(float(value), value, path)
+        try:
+            return _finite(float(value), value, path)
+        except OverflowError:  # an integer beyond any float
+            raise InputError(f"{str(value)[:20]}... is not a finite number", path=path) from None
     if not isinstance(value, str):
         raise InputError(f"expected a {_describe(dimension)}, got {value!r}", path=path)
     if dimension == "dimensionless":
@@ -132,6 +135,16 @@ def parse_quantity(value: object, dimension: str, path: str | None = None) -> fl
     hint_text = f" (did you mean '{hint}'?)" if hint else ""
     known = ", ".join(u for u in units if u)
     raise InputError(f"unknown unit '{unit}'{hint_text}; known: {known}", path=path)
+
+
+def parse_stress_rate(value: object, path: str | None = None) -> float:
+    """A stress rate [Pa/s]: a pressure over a time, ``'1 kPa/s'``, ``'5 kN/m^2/min'``,
+    ``'2 bar/h'`` (the last ``/`` splits the two, each read with :func:`parse_quantity`)."""
+    if isinstance(value, str) and "/" in value:
+        head, _, tail = value.rpartition("/")
+        seconds = parse_quantity("1 " + tail.strip(), "time", path)
+        return parse_quantity(head.strip(), "pressure", path) / seconds
+    raise InputError(f"expected a stress rate such as '1 kPa/s', got {value!r}", path=path)
 
 
 def _normalise(unit: str) -> str:

@@ -1,7 +1,8 @@
 """The ``gsh-lab`` command line: thin click commands over library functions.
 
 Exit codes: 0 success; 1 a stage broke down (physics or numerics; results
-kept and marked); 2 bad input (nothing written).
+kept and marked) or a file could not be written (no space; nothing written);
+2 bad input (one line, nothing written); 130 interrupted (Ctrl-C).
 
 Commands are loaded lazily: :data:`COMMANDS` names each command's module and its
 one-line summary, so ``gsh-lab --help`` imports no command module and
@@ -12,6 +13,7 @@ one-line summary, so ``gsh-lab --help`` imports no command module and
 from __future__ import annotations
 
 import importlib
+import sys
 
 import click
 
@@ -19,8 +21,9 @@ from gsh_lab import __version__
 from gsh_lab.result.layout import LAYOUT
 
 _EPILOG = (
-    "Exit codes: 0 ok; 1 a stage broke down (results up to it are kept and marked); "
-    "2 bad input (nothing is written).\n\n"
+    "Exit codes: 0 ok; 1 a stage broke down (results up to it are kept and marked) or a "
+    "file could not be written (no space: nothing is written); 2 bad input (nothing is "
+    "written); 130 interrupted.\n\n"
     # '\b' keeps click from re-wrapping each paragraph of the layout table
     + "\n\n".join("\b\n" + para for para in LAYOUT.strip().split("\n\n"))
 )
@@ -57,7 +60,9 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
 
 class LazyGroup(click.Group):
     """A click group whose commands are imported when they are used (:data:`COMMANDS`);
-    the command list of ``--help`` comes from the table, not from the modules."""
+    the command list of ``--help`` comes from the table, not from the modules. Its
+    ``main`` gives every error of the command line as one line (exit code 2) and
+    Ctrl-C, also during start-up, as exit code 130 (not click's 'Aborted!' and 1)."""
 
     def list_commands(self, ctx):
         return sorted(set(COMMANDS) | set(self.commands))
@@ -69,6 +74,26 @@ class LazyGroup(click.Group):
             cmd.short_help = summary
             self.add_command(cmd, name)
         return self.commands.get(name)
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
+             **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, False, **extra)
+        from gsh_lab.errors import one_line
+
+        try:
+            rv = super().main(args, prog_name, complete_var, False, **extra)
+        except click.UsageError as exc:
+            where = f"{exc.ctx.command_path}: " if exc.ctx is not None else ""
+            click.echo(one_line(f"error: {where}{exc.format_message()}"), err=True)
+            sys.exit(2)
+        except click.ClickException as exc:
+            click.echo(one_line(f"error: {exc.format_message()}"), err=True)
+            sys.exit(exc.exit_code)
+        except (click.Abort, KeyboardInterrupt, EOFError):
+            click.echo("interrupted", err=True)
+            sys.exit(130)
+        sys.exit(rv if isinstance(rv, int) else 0)
 
     def format_commands(self, ctx, formatter):
         rows = []
@@ -97,4 +122,7 @@ def cli():
 
 
 def main():
-    cli(prog_name="gsh-lab")
+    try:
+        cli(prog_name="gsh-lab")
+    except KeyboardInterrupt:  # before click runs (the imports)
+        sys.exit(130)

@@ -14,8 +14,10 @@ from gsh_lab.cli.options import (
     handles_input_errors,
     level_option,
     method_option,
+    overwrite_option,
     params_option,
     parse_set_options,
+    quiet_option,
     rtol_option,
     set_option,
 )
@@ -23,12 +25,13 @@ from gsh_lab.cli.options import (
 
 def _levels_shown(scene) -> str:
     """The scene's level, or each level with the stages on it where they differ."""
-    levels = [sl.name for sl in scene.stage_levels] or [scene.level.name]
-    if len(set(levels)) == 1:
-        return levels[0]
-    by: dict[str, int] = {}
-    for name in levels:
-        by[name] = by.get(name, 0) + 1
+    from collections import Counter
+
+    from gsh_lab.compare import stage_levels_of
+
+    by = Counter(stage_levels_of(scene))
+    if len(by) <= 1:
+        return scene.level.name
     return "per stage (" + ", ".join(f"{name} x{n}" for name, n in by.items()) + ")"
 
 
@@ -53,8 +56,8 @@ def _levels_shown(scene) -> str:
                    "'outputs: [waves]' in the protocol): P and S speeds along the axial and "
                    "radial axes [m/s], softened by 1 - alpha, the crossover frequency "
                    "omega_0 = lambda T_g [1/s] and the decay lengths [m] (docs/waves.md).")
-@click.option("--overwrite", is_flag=True, help="Replace existing output files.")
-@click.option("-q", "--quiet", is_flag=True, help="Print only warnings and errors.")
+@overwrite_option
+@quiet_option
 @handles_input_errors
 def run(protocol, output, parameter_set, set_values, plot_path, level, method, rtol, compare,
         waves, overwrite, quiet):

@@ -29,7 +29,7 @@ from gsh_lab.protocol.schema import (
     SolverSpec,
     StageSpec,
 )
-from gsh_lab.units import parse_quantity
+from gsh_lab.units import parse_quantity, parse_stress_rate
 from gsh_lab.yamlio import load_yaml_text, read_yaml_file
 
 TOP_KEYS = ("name", "description", "material", "model", "solver", "samples", "stages",
@@ -79,15 +79,6 @@ def _positive(value: float, path: str, what: str) -> float:
     return value
 
 
-def _rate_or_pressure_rate(raw, path: str) -> float:
-    """A stress rate: '<number> kPa/s' etc. (pressure per time)."""
-    if isinstance(raw, str) and "/" in raw:
-        head, _, tail = raw.rpartition("/")
-        seconds = parse_quantity("1 " + tail.strip(), "time", path)
-        return parse_quantity(head.strip(), "pressure", path) / seconds
-    raise InputError(f"expected a stress rate such as '1 kPa/s', got {raw!r}", path=path)
-
-
 def _material(node, path="material") -> MaterialSpec:
     if isinstance(node, str):
         return MaterialSpec(parameter_set=node)
@@ -132,10 +123,10 @@ def _solver(node, path="solver") -> SolverSpec:
         atol = parse_quantity(atol, "dimensionless", f"{path}.atol")
         atol = _positive(atol, f"{path}.atol", "atol")
     max_steps = node.get("max_steps", 200_000)
-    if not isinstance(max_steps, int) or isinstance(max_steps, bool) or max_steps < 1:
-        raise InputError(
-            f"max_steps must be a positive integer, got {max_steps!r}", path=f"{path}.max_steps"
-        )
+    if not isinstance(max_steps, int) or isinstance(max_steps, bool) or not \
+            1 <= max_steps <= MAX_STEPS:
+        raise InputError(f"max_steps must be an integer in [1, {MAX_STEPS:.0e}] (a billion "
+                         f"steps take days), got {max_steps!r}", path=f"{path}.max_steps")
     kappa = node.get("constraint_stabilization", "0 /s")
     kappa = parse_quantity(kappa, "rate", f"{path}.constraint_stabilization")
     if kappa < 0:
@@ -243,7 +234,7 @@ def _component(node, path: str) -> ComponentControl:
                 f"stress must be positive (compression), got {value:g} Pa", path=kpath
             )
         return ComponentControl(kind, value)
-    return ComponentControl(kind, _rate_or_pressure_rate(raw, kpath))
+    return ComponentControl(kind, parse_stress_rate(raw, kpath))
 
 
 def _spring(node, path: str) -> ComponentControl:
@@ -317,6 +308,10 @@ def _is_step_motor(node) -> bool:
 RADIAL_KINDS = ("p", "volume")
 MAX_POINTS = 100_000  # output points per stage
 MAX_STAGES = 10_000  # stages after expanding repeat blocks
+MAX_STEPS = 10**9  # solver.max_steps
+#: a stage's duration [s]: shorter than any time scale of the model (R_T T_g is of order
+#: 1e3 /s), longer than any laboratory test (30 000 years)
+MIN_DURATION, MAX_DURATION = 1e-12, 1e12
 
 
 def _radial_invariant(node, path: str) -> ComponentControl | None:
@@ -369,7 +364,7 @@ def _measure(key: str, node, path: str) -> MeasureControl:
     if kind == "strain_rate":
         return MeasureControl(key, ComponentControl(kind, parse_quantity(raw, "rate", kpath)))
     if kind == "stress_rate":
-        return MeasureControl(key, ComponentControl(kind, _rate_or_pressure_rate(raw, kpath)))
+        return MeasureControl(key, ComponentControl(kind, parse_stress_rate(raw, kpath)))
     if raw == "hold":
         return MeasureControl(key, ComponentControl(kind, None))
     value = parse_quantity(raw, "pressure", kpath)
@@ -634,8 +629,11 @@ def _stage(node, path: str, names: set, suffix: str = "", index: int = 0) -> Sta
         controls, measures = _controls(node["control"], f"{path}.control")
     duration = node.get("duration")
     if duration is not None:
-        duration = _positive(parse_quantity(duration, "time", f"{path}.duration"),
-                             f"{path}.duration", "duration")
+        duration = parse_quantity(duration, "time", f"{path}.duration")
+        if not MIN_DURATION <= duration <= MAX_DURATION:
+            raise InputError(f"duration must lie in [{MIN_DURATION:g} s, {MAX_DURATION:g} s] (no "
+                             f"time scale of the model is shorter, no test longer), got "
+                             f"{duration:g} s", path=f"{path}.duration")
     until_node = node.get("until") or []
     if isinstance(until_node, dict):
         until_node = [until_node]
@@ -646,6 +644,10 @@ def _stage(node, path: str, names: set, suffix: str = "", index: int = 0) -> Sta
     if duration is None and not until:
         raise InputError("a stage needs a 'duration' or an 'until' condition", path=path)
     output = _output(node.get("output"), f"{path}.output")
+    if output.every is not None and duration is not None and duration / output.every > MAX_POINTS:
+        raise InputError(f"every {output.every:g} s over the stage's {duration:g} s gives "
+                         f"{duration / output.every:.3g} output points, more than {MAX_POINTS}",
+                         path=f"{path}.output.every")
     T_a = parse_quantity(node.get("T_a", 0.0), "dimensionless", f"{path}.T_a")
     if not 0.0 <= T_a <= MAX_TEMPERATURE:
         raise InputError(

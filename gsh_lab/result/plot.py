@@ -33,6 +33,10 @@ compression up), strains in %, stresses in kPa:
     the stress ratio ``tau/sigma_n`` (``sigma_n = sigma_yy``), ``eps_v``, the
     void ratio, ``sigma_n`` and the principal-stress angle against the
     engineering shear strain ``gamma_xy``.
+``waves``
+    the wave outputs of a run with ``--waves`` (:func:`draw_waves`): speeds
+    against ``p`` with the Hardin-Richart line, against ``eps_a``, anisotropy,
+    ``omega_0`` and the decay lengths.
 
 ``auto`` (:func:`auto_kind`) picks a kind from what the stages control (read
 from the file's stage attributes): a result with ``gamma_xy`` -> ``shear``;
@@ -66,7 +70,7 @@ import numpy as np
 from gsh_lab.fileio import save_figure
 from gsh_lab.observables import VARIABLES
 
-KINDS = ("triaxial", "stress-path", "cyclic", "creep", "time", "shear")
+KINDS = ("triaxial", "stress-path", "cyclic", "creep", "time", "shear", "waves")
 
 #: derived variable -> (unit, description)
 DERIVED: dict[str, tuple[str, str]] = {
@@ -194,12 +198,18 @@ def axis_label(name: str) -> str:
 
 
 def read_runs(result_path: str | Path) -> tuple[dict, dict]:
-    """``(runs, info)``: :func:`read_result` of the file and its provenance
-    (:func:`gsh_lab.result.export.provenance`)."""
-    from gsh_lab.result.export import provenance
-    from gsh_lab.result.hdf5 import read_result
+    """``(runs, info)``: what :func:`read_result` gives of the file, and its provenance
+    (:func:`gsh_lab.result.export.provenance`), read in one opening of the file."""
+    import h5py
 
-    return read_result(result_path), provenance(result_path)
+    from gsh_lab.result.export import provenance_of
+    from gsh_lab.result.hdf5 import check_result_file, check_runs, read_result_group
+
+    with h5py.File(result_path, "r") as f:
+        check_result_file(f, result_path)
+        runs, info = read_result_group(f), provenance_of(f)
+    check_runs(runs, str(result_path))
+    return runs, info
 
 
 # ---------------------------------------------------------------------------- choosing a kind
@@ -334,26 +344,14 @@ def critical_void_ratio(params, *, sigma_r: float | None = None, p: float | None
     """The void ratio ``e_c`` of the triaxial-compression critical state at a held radial
     stress ``sigma_r`` (drained triaxial) or a held mean stress ``p`` [3b-3a, 3b-4a];
     None where no critical state in the density window has that stress."""
-    from gsh_lab.material.critical import (
-        admissible_density_range,
-        critical_density_at_radial_stress,
-        critical_state,
-    )
-
-    if sigma_r is not None:
-        x = critical_density_at_radial_stress(params, sigma_r, alpha1_stress_term)
-        return None if x is None else float(params.void_ratio(x))
-    from scipy.optimize import brentq
-
-    lo, hi = admissible_density_range(params)
-
-    def f(x):
-        return np.log(critical_state(params, x, alpha1_stress_term).P_c / p)
+    from gsh_lab.material import critical
 
     try:
-        if f(lo) * f(hi) > 0:
-            return None
-        return float(params.void_ratio(brentq(f, lo, hi, xtol=1e-14)))
+        if sigma_r is not None:
+            x = critical.critical_density_at_radial_stress(params, sigma_r, alpha1_stress_term)
+            return None if x is None else float(params.void_ratio(x))
+        e_c = critical.critical_void_ratio(params, p)  # (P_c is alpha1-term free)
+        return None if e_c is None else float(e_c)
     except (ArithmeticError, ValueError):
         return None
 
@@ -788,6 +786,8 @@ def draw(runs: dict, info: dict, png_path, kind="auto", x=None, y=None, title=No
     """:func:`plot_result` for data already read (``runs`` from :func:`read_result`,
     ``info`` from :func:`read_runs`); ``styles`` maps a sample to a line style,
     ``notes`` are put first in the footnote."""
+    if kind == "waves" and y is None:
+        return draw_waves(runs, info, png_path, title=title, dpi=dpi)
     plt = _pyplot()
     with paper_style():
         canvas = _Canvas(runs, styles, info)
@@ -830,12 +830,7 @@ def draw(runs: dict, info: dict, png_path, kind="auto", x=None, y=None, title=No
         fig.suptitle(_title(info, label, title))
         _footnote(fig, canvas.notes, extra)
         tidy_axes(fig)
-        png_path = Path(png_path)
-        try:
-            save_figure(fig, png_path, dpi=dpi)
-        finally:
-            plt.close(fig)
-    return png_path
+        return save_figure(fig, png_path, dpi=dpi, close=True)
 
 
 def _draw_tg_t(canvas: _Canvas, ax, per_stage=None, logx=True, **_):
@@ -1015,9 +1010,4 @@ def draw_waves(runs: dict, info: dict, png_path, title: str | None = None, dpi: 
     fig.suptitle(title or _title(info, "waves", None))
     _footnote(fig, canvas.notes, extra)
     tidy_axes(fig)
-    png_path = Path(png_path)
-    try:
-        save_figure(fig, png_path, dpi=dpi)
-    finally:
-        plt.close(fig)
-    return png_path
+    return save_figure(fig, png_path, dpi=dpi, close=True)
