@@ -895,19 +895,41 @@ def _critical_state_warnings(scene: Scene) -> list[str]:
 
 
 def _critical_state_warnings_unguarded(scene: Scene, alpha1: bool, out: list) -> list[str]:
+    """The radial stress a drained triaxial stage shears at is known before the run only
+    where every earlier stage left it known: held (the initial stress at the start, or the
+    value a stage holds it at), or ramped at a stress rate for a stated duration with no
+    ``until`` condition. After a stage that lets it move otherwise (strain-rate or spring
+    control, a ramp ended by a condition, a measure, simple shear) a held ``sigma_r`` is
+    not checked: its value comes from the run."""
     from gsh_lab.material.critical import critical_state_reachable
 
+    warned: set[str] = set()
+    known = {sample.spec.name: sample.spec.stress[0] for sample in scene.samples}
     for stage in scene.stages:
         xx, yy, zz = stage.controls
-        if not (xx.kind == yy.kind == "stress" and zz.kind == "strain_rate"):
+        plain = stage.shear is None and not stage.measures
+        radial_set = plain and xx.kind == yy.kind == "stress"
+        ramped = (plain and xx.kind == yy.kind == "stress_rate" and xx.value == yy.value
+                  and stage.duration is not None and not stage.until)
+        for sample in scene.samples:
+            name = sample.spec.name
+            if radial_set and xx.value is not None:
+                known[name] = xx.value
+            elif ramped and known[name] is not None:
+                known[name] = known[name] + xx.value * stage.duration
+            elif not radial_set:
+                known[name] = None  # the radial stress moves in this stage
+        if not (radial_set and zz.kind == "strain_rate"):
             continue
         for sample in scene.samples:
-            s_r = xx.value if xx.value is not None else sample.spec.stress[0]
-            if not s_r > 0.0:
-                continue  # an unjammed sample: its stress is known only once it has jammed
+            name = sample.spec.name
+            s_r = known[name]
+            if s_r is None or not s_r > 0.0 or name in warned:
+                continue  # unknown before the run, or unjammed: known once it has jammed
             if not critical_state_reachable(scene.params, s_r, alpha1):
+                warned.add(name)
                 out.append(
-                    f"{stage.path} ({stage.name}), sample '{sample.spec.name}': with set "
+                    f"{stage.path} ({stage.name}), sample '{name}': with set "
                     f"'{scene.params.name}' the critical state at sigma_r = {s_r / 1e3:g} kPa "
                     "lies outside (rho_lp, rho_cp); the sample cannot reach it and will stop "
                     "(density at rho_lp or yield surface)"
