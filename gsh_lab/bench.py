@@ -30,6 +30,7 @@ the ratios of one run, not absolute times.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import statistics
@@ -39,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gsh_lab.fileio import atomic_write, save_figure
 from gsh_lab.lab import run_scene
 from gsh_lab.material.critical import approach_at_constant_density, critical_state
 from gsh_lab.protocol.parse import load_protocol, parse_protocol_text
@@ -559,16 +561,17 @@ def plot_level_chart(rows: list[dict], png: Path) -> None:
     ax2.set_xticks(range(len(scenes)))
     ax2.set_xticklabels(scenes, rotation=35, ha="right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
+    save_figure(fig, png, close=True, dpi=110)
 
 
 def _write_csv_json(rows: list[dict], stem: Path) -> None:
-    with open(stem.with_suffix(".csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    stem.with_suffix(".json").write_text(json.dumps(rows, indent=1))
+    """The rows as CSV and JSON beside each other, each written atomically."""
+    text = io.StringIO(newline="")
+    w = csv.DictWriter(text, fieldnames=list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write(stem.with_suffix(".csv"), text.getvalue(), newline="")
+    atomic_write(stem.with_suffix(".json"), json.dumps(rows, indent=1))
 
 
 def plot_work_precision(points: list[Point], png: Path) -> None:
@@ -604,8 +607,7 @@ def plot_work_precision(points: list[Point], png: Path) -> None:
             ax.grid(True, which="both", alpha=0.3)
     axes[0, 0].legend()
     axes[1, 0].legend(handles=axes[1, 0].get_lines()[-1:], fontsize="small")
-    fig.savefig(png, dpi=100)
-    plt.close(fig)
+    save_figure(fig, png, close=True, dpi=100)
 
 
 def plot_stability_map(rows: list[dict], png: Path) -> None:
@@ -630,8 +632,7 @@ def plot_stability_map(rows: list[dict], png: Path) -> None:
                xlabel="T_g relaxation rate R_T T_g [1/s]", ylabel="nfev")
         ax.grid(True, which="both", alpha=0.3)
     axes[0, 0].legend()
-    fig.savefig(png, dpi=100)
-    plt.close(fig)
+    save_figure(fig, png, close=True, dpi=100)
 
 
 def run_bench(out_dir: Path, quick: bool = False, progress=print) -> dict:
