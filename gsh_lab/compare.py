@@ -46,13 +46,15 @@ class LevelComparison:
     def table(self) -> str:
         if self.rich is None or self.rich_result is None:
             return self.note
+        per_stage = len({(a, b) for _, a, b in self.stage_levels}) > 1  # levels differ by stage
+        head = ("each stage on its next richer level" if per_stage
+                else f"{self.lean} -> {self.rich}")
         lines = [
-            f"{self.lean} -> {self.rich}: cost x{self.wall_ratio:.2f} wall time, "
-            f"x{self.nfev_ratio:.2f} nfev",
+            f"{head}: cost x{self.wall_ratio:.2f} wall time, x{self.nfev_ratio:.2f} nfev",
             f"  {'sample':<10s} {'stage':<16s} {'variable':<11s} {'max |diff|':>12s} "
             f"{'relative':>10s}",
         ]
-        if len({(a, b) for _, a, b in self.stage_levels}) > 1:  # the levels differ by stage
+        if per_stage:
             lines.insert(1, "  per stage: " + ", ".join(f"{st} {a} -> {b}"
                                                           for st, a, b in self.stage_levels))
         for (sample, stage, var), (absd, reld) in self.differences.items():

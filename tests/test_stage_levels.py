@@ -199,5 +199,7 @@ def test_compare_levels_stage_by_stage():
                                                                       "dense_flow"]
     table = cmp.table()
     assert "per stage: load hypoplastic -> relaxational, hold relaxational -> dense_flow" in table
+    # the heading names what was compared, not the scene's richest level alone
+    assert table.splitlines()[0].startswith("each stage on its next richer level: cost x")
     assert {st for _, st, _ in cmp.differences} == {"load", "hold"}
     assert math.isfinite(cmp.wall_ratio)
