@@ -196,6 +196,45 @@ def test_compare_writes_json_and_plot(karlsruhe_run):
     assert res.exit_code == 2 and "exists; pass --overwrite" in res.output
 
 
+def test_compare_figure_draws_the_sets_critical_state_line(karlsruhe_run):
+    """The compare figure's q-p panel carries the critical-state line of the run's own
+    parameter set (as every q-p plot of the package), over the data's range of p."""
+    from gsh_lab.cli.plot import read_result_file
+    from gsh_lab.experiments.metrics import comparison_figure
+    from gsh_lab.material.critical import admissible_density_range, critical_state
+    from gsh_lab.result.plot import parameter_set_of
+
+    _, _, result = karlsruhe_run
+    run, info = read_result_file(result, None)
+    params = parameter_set_of(info)
+    assert params is not None and params.name == "I"
+    curves = curves_from_result(run)
+    data = read_dataset("karlsruhe_fine_sand_drained")
+    pairs = [(data.test(t), curves[t]) for t in ("TMD4", "TMD9")]
+
+    def csl(fig):
+        ax_p = fig.axes[3]
+        return [ln for ln in ax_p.get_lines() if ln.get_label().startswith("critical state")]
+
+    import matplotlib.pyplot as plt
+
+    fig = comparison_figure(pairs, params=params)
+    lines = csl(fig)
+    assert len(lines) == 1 and "set I" in lines[0].get_label()
+    P, q = (np.asarray(a) for a in lines[0].get_data())
+    lo, hi = admissible_density_range(params)
+    cs = critical_state(params, 0.5 * (lo + hi))  # a point of the line: a critical state
+    order = np.argsort(P)
+    assert np.interp(cs.P_c / 1e3, P[order], q[order]) == pytest.approx(cs.q_c / 1e3, rel=1e-3)
+    lo, hi = fig.axes[3].get_xlim()
+    p_data = np.concatenate([data.test(t).p for t in ("TMD4", "TMD9")]) / 1e3
+    assert lo <= p_data.min() and hi >= p_data.max()  # the data still shown whole
+    plt.close(fig)
+    fig = comparison_figure(pairs)  # no set given: no line
+    assert csl(fig) == []
+    plt.close(fig)
+
+
 def test_compare_explicit_match_and_bad_inputs(karlsruhe_run, tmp_path):
     """A --match whose initial states differ is refused (exit 2, one line naming both
     states, nothing written); with --force it is compared and says 'states differ'."""

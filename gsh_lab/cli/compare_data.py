@@ -252,10 +252,13 @@ def compare(inputs, plot_path, json_path, matches, force, sigma_tol, e0_tol, sta
             "overall": summary,
         })
     if plot_path is not None:
+        from gsh_lab.result.plot import parameter_set_of
+
         show = [(dataset.test(p.test_id), curves[p.sample]) for p in pairs]
+        alpha1 = bool((info.get("model_options") or {}).get("alpha1_stress_term", False))
         save_plot(plot_path, lambda tmp: plot_comparison(
             show, tmp, f"{label} (lines) against {Path(dataset.source).name} (points)",
-            states_differ=differ))
+            states_differ=differ, params=parameter_set_of(info), alpha1_stress_term=alpha1))
     if not quiet:
         written = [str(p) for p in (json_path, plot_path) if p is not None]
         if written:

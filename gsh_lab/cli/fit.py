@@ -99,7 +99,8 @@ def fit(fit_file, output, json_path, plot_path, critical_plot, name, max_nfev, o
         pairs = [(t, result.curves[sample_name(t.test_id)]) for t in result.tests
                  if sample_name(t.test_id) in result.curves]
         save_plot(plot_path, lambda tmp: plot_comparison(
-            pairs, tmp, f"fit {fit_file.name}: model (lines) against measurement (points)"))
+            pairs, tmp, f"fit {fit_file.name}: model (lines) against measurement (points)",
+            params=result.final_params))
     if critical_plot is not None:
         from gsh_lab.experiments.critical import critical_state_figure
 

@@ -644,10 +644,12 @@ def format_table(metrics: list[CurveMetrics], summary: dict,
     return "\n".join(lines + notes)
 
 
-def plot_comparison(pairs, png_path, title: str | None = None, states_differ: bool = False):
+def plot_comparison(pairs, png_path, title: str | None = None, states_differ: bool = False,
+                    params=None, alpha1_stress_term: bool = False):
     """Overlay measured (points) and simulated (lines) curves: q-eps_a, eps_v-eps_a,
     q/p-eps_a and the stress path q-p. ``pairs`` is ``[(LabTest, SimulatedCurve)]``;
-    ``states_differ`` puts "states differ" at the head of the title.
+    ``states_differ`` puts "states differ" at the head of the title; ``params`` (the
+    simulation's parameter set): its critical-state line [3b-3a, 3b-4a] in the q-p panel.
 
     Drawn in the style of every plot of the package (:func:`gsh_lab.result.plot.paper_style`:
     the same axis labels and units, no offset text); a simulation that stopped early is
@@ -655,41 +657,76 @@ def plot_comparison(pairs, png_path, title: str | None = None, states_differ: bo
     from gsh_lab.result import plot as rplot
 
     plt = rplot._pyplot()
-    notes = []
     with rplot.paper_style():
-        fig, axes = plt.subplots(2, 2, figsize=(11, 8.5), layout="constrained")
-        (ax_q, ax_v), (ax_r, ax_p) = axes
-        for test, sim in pairs:
-            label = (test.test_id if test.test_id == sim.sample
-                     else f"{sim.sample} vs {test.test_id}")
-            line, = ax_q.plot(100 * sim.eps_a, sim.q / 1e3, label=f"{label} model")
-            c = line.get_color()
-            kw = {"color": c, "s": 7, "alpha": 0.6, "linewidths": 0}
-            ax_q.scatter(100 * test.eps_a, test.q / 1e3, label=f"{test.test_id} measured", **kw)
-            ax_v.plot(100 * sim.eps_a, 100 * sim.eps_v, color=c)
-            ax_v.scatter(100 * test.eps_a, 100 * test.eps_v, **kw)
-            ax_r.plot(100 * sim.eps_a, sim.stress_ratio, color=c)
-            ax_r.scatter(100 * test.eps_a, test.stress_ratio, **kw)
-            ax_p.plot(sim.p / 1e3, sim.q / 1e3, color=c)
-            ax_p.scatter(test.p / 1e3, test.q / 1e3, **kw)
-            if sim.status not in ("completed", "") and len(sim.eps_a):
-                for ax, yv in ((ax_q, sim.q[-1] / 1e3), (ax_v, 100 * sim.eps_v[-1]),
-                               (ax_r, sim.stress_ratio[-1])):
-                    ax.plot(100 * sim.eps_a[-1], yv, "x", color=c, ms=9, mew=2)
-                ax_p.plot(sim.p[-1] / 1e3, sim.q[-1] / 1e3, "x", color=c, ms=9, mew=2)
-                notes.append(f"x {label}: the simulation {sim.status} at eps_a = "
-                             f"{100 * sim.eps_a[-1]:.3g} %")
-        for ax, (xn, yn) in ((ax_q, ("eps_a", "q")), (ax_v, ("eps_a", "eps_v")),
-                             (ax_r, ("eps_a", "stress_ratio")), (ax_p, ("p", "q"))):
-            ax.set(xlabel=rplot.axis_label(xn), ylabel=rplot.axis_label(yn))
-            rplot._no_offset(ax, False, False)
-        ax_q.legend(fontsize="x-small", ncol=2)
-        text = title or "model (lines) against measurement (points)"
-        if states_differ:
-            text = "STATES DIFFER (initial states outside the tolerances) -- " + text
-        fig.suptitle(text, color="firebrick" if states_differ else "black")
-        rplot._footnote(fig, notes, ["strains: logarithmic, from the start of the compared "
-                                     "stage; measured engineering strains converted"])
+        fig = comparison_figure(pairs, title, states_differ, params, alpha1_stress_term)
         fig.savefig(png_path, dpi=110)
         plt.close(fig)
     return png_path
+
+
+def comparison_figure(pairs, title: str | None = None, states_differ: bool = False,
+                      params=None, alpha1_stress_term: bool = False):
+    """The figure of :func:`plot_comparison` (not saved)."""
+    from gsh_lab.result import plot as rplot
+
+    plt = rplot._pyplot()
+    notes = []
+    fig, axes = plt.subplots(2, 2, figsize=(11, 8.5), layout="constrained")
+    (ax_q, ax_v), (ax_r, ax_p) = axes
+    for test, sim in pairs:
+        label = (test.test_id if test.test_id == sim.sample
+                 else f"{sim.sample} vs {test.test_id}")
+        line, = ax_q.plot(100 * sim.eps_a, sim.q / 1e3, label=f"{label} model")
+        c = line.get_color()
+        kw = {"color": c, "s": 7, "alpha": 0.6, "linewidths": 0}
+        ax_q.scatter(100 * test.eps_a, test.q / 1e3, label=f"{test.test_id} measured", **kw)
+        ax_v.plot(100 * sim.eps_a, 100 * sim.eps_v, color=c)
+        ax_v.scatter(100 * test.eps_a, 100 * test.eps_v, **kw)
+        ax_r.plot(100 * sim.eps_a, sim.stress_ratio, color=c)
+        ax_r.scatter(100 * test.eps_a, test.stress_ratio, **kw)
+        ax_p.plot(sim.p / 1e3, sim.q / 1e3, color=c)
+        ax_p.scatter(test.p / 1e3, test.q / 1e3, **kw)
+        if sim.status not in ("completed", "") and len(sim.eps_a):
+            for ax, yv in ((ax_q, sim.q[-1] / 1e3), (ax_v, 100 * sim.eps_v[-1]),
+                           (ax_r, sim.stress_ratio[-1])):
+                ax.plot(100 * sim.eps_a[-1], yv, "x", color=c, ms=9, mew=2)
+            ax_p.plot(sim.p[-1] / 1e3, sim.q[-1] / 1e3, "x", color=c, ms=9, mew=2)
+            notes.append(f"x {label}: the simulation {sim.status} at eps_a = "
+                         f"{100 * sim.eps_a[-1]:.3g} %")
+    for ax, (xn, yn) in ((ax_q, ("eps_a", "q")), (ax_v, ("eps_a", "eps_v")),
+                         (ax_r, ("eps_a", "stress_ratio")), (ax_p, ("p", "q"))):
+        ax.set(xlabel=rplot.axis_label(xn), ylabel=rplot.axis_label(yn))
+        rplot._no_offset(ax, False, False)
+    if params is not None:
+        _critical_line_qp(ax_p, params, alpha1_stress_term)
+    ax_q.legend(fontsize="x-small", ncol=2)
+    text = title or "model (lines) against measurement (points)"
+    if states_differ:
+        text = "STATES DIFFER (initial states outside the tolerances) -- " + text
+    fig.suptitle(text, color="firebrick" if states_differ else "black")
+    rplot._footnote(fig, notes, ["strains: logarithmic, from the start of the compared "
+                                 "stage; measured engineering strains converted"])
+    return fig
+
+
+def _critical_line_qp(ax, params, alpha1_stress_term: bool) -> None:
+    """The critical-state line of ``params`` in the q-p panel, over the shown range of p
+    (the axes not widened in p)."""
+    from gsh_lab.result.plot import critical_state_line
+
+    try:
+        P, q, _ = critical_state_line(params, alpha1_stress_term)
+    except (ArithmeticError, ValueError):
+        return
+    if not len(P):
+        return
+    ax.autoscale_view()
+    xlim, ylim = ax.get_xlim(), ax.get_ylim()
+    inside = (P / 1e3 >= xlim[0]) & (P / 1e3 <= xlim[1])
+    if inside.any():
+        ylim = (ylim[0], max(ylim[1], 1.04 * float(q[inside].max()) / 1e3))
+    ax.plot(P / 1e3, q / 1e3, "-", color="0.2", lw=1.0, alpha=0.7, zorder=1,
+            label=f"critical state, set {params.name} [3b-3a, 3b-4a]")
+    ax.set_xlim(xlim)
+    ax.set_ylim(ylim)
+    ax.legend(fontsize="x-small")
