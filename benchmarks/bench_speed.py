@@ -560,8 +560,18 @@ def main(argv=None):
     say(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if args.output:
         args.output.parent.mkdir(parents=True, exist_ok=True)
-        args.output.write_text("\n".join(say.lines) + "\n")
-        args.output.with_suffix(".json").write_text(json.dumps(result, indent=1, default=str))
+        args.output.write_text(neutral("\n".join(say.lines) + "\n", old, tmp))
+        args.output.with_suffix(".json").write_text(
+            neutral(json.dumps(result, indent=1, default=str), old, tmp))
+
+
+def neutral(text: str, old: Path, tmp) -> str:
+    """``text`` without this machine's paths (a report is committed): the trees as
+    ``OLD_TREE`` and ``NEW_TREE``, the temporary folder as ``TMP``."""
+    for path, name in ((str(tmp), "TMP"), (str(old.resolve()), "OLD_TREE"), (str(old), "OLD_TREE"),
+                       (str(ROOT), "NEW_TREE")):
+        text = text.replace(path, name)
+    return text
 
 
 if __name__ == "__main__":
