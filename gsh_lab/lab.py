@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -40,6 +40,7 @@ from gsh_lab.models.base import Kernel
 from gsh_lab.models.controls import (  # noqa: F401 (_drives: the name tests and callers use)
     MAX_STAGE_DURATION,
     SINGULAR_STIFFNESS_RATIO,
+    batched_events,
 )
 from gsh_lab.models.controls import stage_drives as _drives
 from gsh_lab.models.element import (
@@ -605,7 +606,7 @@ def _integrate(scene: Scene, stage: StageSpec, system, y, t: float, events: list
                 or not _all_until_planned(stage, planned, events)):
             method = METHODS[method].fallback  # an end not known in advance: stepping
         if METHODS[method].grid and hasattr(system, "batch_breakdown"):
-            events = _batched(system, t, y, events)
+            events = batched_events(system, t, y, events)
         if hasattr(system, "breakdown_values"):  # one state evaluation for all of them
             events = [_one_evaluation(system, ev) for ev in events]
         integ = integrate_stage(system, y, t, t_bound, method, scene.rtol,
@@ -671,22 +672,6 @@ def _one_evaluation(system, ev: Event) -> Event:
         return fn(t_, y_) if got is None else got[name]
 
     return Event(ev.name, function, ev.direction, ev.kind, ev.message, ev.batch)
-
-
-def _batched(system, t: float, y, events: list[Event]) -> list[Event]:
-    """The events with vectorised versions on an output grid where the system gives them
-    (``batch_breakdown``, ``batch_control_determinant``)."""
-    names = system.BREAKDOWN_NAMES
-    out = []
-    for ev in events:
-        if ev.name == "stress_target_singular":
-            d0 = system.control_determinant(t, y)
-            ev = replace(ev, batch=lambda t_, Y, d0=d0: system.batch_control_determinant(t_, Y)
-                         / d0 - SINGULAR_STIFFNESS_RATIO)
-        elif ev.kind == "breakdown" and ev.name in names:
-            ev = replace(ev, batch=lambda t_, Y, n=ev.name: system.batch_breakdown(t_, Y)[n])
-        out.append(ev)
-    return out
 
 
 _TENSORS = ("strain", "stress", "elastic_strain", "strain_rate")

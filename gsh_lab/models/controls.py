@@ -113,3 +113,24 @@ def _drives_one(ctl, stress_now_comp, strain_now_comp=0.0) -> Drive:
     if ctl.kind == "stress":
         return Drive(STRESS, rate=0.0, target=stress_now_comp if ctl.value is None else ctl.value)
     return Drive(STRESS, rate=ctl.value, target=stress_now_comp)  # stress_rate
+
+
+def batched_events(system, t: float, y, events: list) -> list:
+    """The stage's events with vectorised versions for an output grid where the element
+    gives them (its ``batch_breakdown`` for the breakdown events it names, its
+    ``batch_control_determinant`` for ``stress_target_singular``, relative to the
+    determinant at the stage start ``(t, y)``); the principal-axes and the tensor element
+    alike."""
+    from dataclasses import replace
+
+    names = system.BREAKDOWN_NAMES
+    out = []
+    for ev in events:
+        if ev.name == "stress_target_singular":
+            d0 = system.control_determinant(t, y)
+            ev = replace(ev, batch=lambda t_, Y, d0=d0: system.batch_control_determinant(t_, Y)
+                         / d0 - SINGULAR_STIFFNESS_RATIO)
+        elif ev.kind == "breakdown" and ev.name in names:
+            ev = replace(ev, batch=lambda t_, Y, n=ev.name: system.batch_breakdown(t_, Y)[n])
+        out.append(ev)
+    return out

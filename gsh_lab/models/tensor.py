@@ -1042,26 +1042,6 @@ def planned_end(stage, system, y, t: float, events):
     return min(ends, key=lambda e: e[0]) if ends else None
 
 
-def _batched_events(system, t: float, y, events):
-    """The events with their vectorised versions (``batch_breakdown``, the control
-    determinant) for the output grid."""
-    from dataclasses import replace
-
-    from gsh_lab.models.controls import SINGULAR_STIFFNESS_RATIO
-
-    names = system.BREAKDOWN_NAMES
-    out = []
-    for ev in events:
-        if ev.name == "stress_target_singular":
-            d0 = system.control_determinant(t, y)
-            ev = replace(ev, batch=lambda t_, Y, d0=d0: system.batch_control_determinant(t_, Y)
-                         / d0 - SINGULAR_STIFFNESS_RATIO)
-        elif ev.kind == "breakdown" and ev.name in names:
-            ev = replace(ev, batch=lambda t_, Y, n=ev.name: system.batch_breakdown(t_, Y)[n])
-        out.append(ev)
-    return out
-
-
 class TensorElement:
     """The full-tensor element for :func:`gsh_lab.lab.run_stages` (the contract is written
     at :class:`gsh_lab.lab.PrincipalElement`): :class:`TensorElementSystem` per stage, its
@@ -1109,7 +1089,7 @@ class TensorElement:
         return self.breakdown + stage_events(self.level, self.kernel, y, rate_scale, stage.T_a)
 
     def integrate(self, stage, system, y, t, events):
-        from gsh_lab.models.controls import MAX_STAGE_DURATION
+        from gsh_lab.models.controls import MAX_STAGE_DURATION, batched_events
         from gsh_lab.solver.methods import METHODS
         from gsh_lab.solver.stage import integrate_stage
 
@@ -1127,7 +1107,7 @@ class TensorElement:
                 f"{METHODS[scene.method].fallback} (fallback of {scene.method}: the stage's "
                 "end is not known in advance, or it is not simple shear)")
         if METHODS[method].grid:  # the events vectorised on the output grid
-            events = _batched_events(system, t, y, events)
+            events = batched_events(system, t, y, events)
         integ = integrate_stage(
             system, y, t, t_bound, method, scene.rtol, scene.atol, events,
             max_steps=scene.protocol.solver.max_steps, stop_message=end_msg,
