@@ -56,6 +56,7 @@ from gsh_lab.models.principal import (
     deviator,
     elastic_strain,
     generated_partials,
+    linear_rate_matrix,
     stress_terms,
 )
 
@@ -138,20 +139,9 @@ class HypoplasticKernel(ElementKernel):
     def rate_structure(self, c):
         """``sdot = L v + N v_s`` (``s0 = 0``: rate independence): the linear part and the
         coefficient of ``v_s`` of :meth:`evaluate` ([2c-7, 2c-8] with ``T_g = f |v_s|``)."""
-        x, oma, alpha1, lf, l1f, D, d1, d2, d3, us2, Aq = (
-            c[0], c[2], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12])
-        cD, wt, diag, cx = c[14], c[15], c[16], c[17]
-        d = (d1, d2, d3)
-        a = (-oma + alpha1 * d1, -oma + alpha1 * d2, -oma + alpha1 * d3)  # d Ddot/d v_j
-        b = (Aq * oma * d1, Aq * oma * d2, Aq * oma * d3)  # dS/d v_j
-        dg, off = diag * oma, -diag * oma / 3.0
-        L = []
-        for i in range(3):
-            ci, wi, ei = cD[i], wt[i], off - cx[i] * x
-            row = [ci * a[0] + wi * b[0] + ei, ci * a[1] + wi * b[1] + ei,
-                   ci * a[2] + wi * b[2] + ei]
-            row[i] += dg
-            L.append(row)
+        lf, l1f, D, d, us2, Aq = c[5], c[6], c[7], (c[8], c[9], c[10]), c[11], c[12]
+        cD, wt, diag = c[14], c[15], c[16]
+        L = linear_rate_matrix(c)
         nD, nS = -l1f * D, -Aq * lf * us2
         N = [cD[i] * nD + wt[i] * nS - diag * lf * d[i] for i in range(3)]
         return (0.0, 0.0, 0.0), L, N

@@ -194,6 +194,26 @@ def stress_terms(B, A, D, d1, d2, d3, us2, oma, alpha1, dalpha_dx, dalpha1_dx, d
     return (s1, s2, s3), cD, wt, diag, cx, Aq, PD, phi
 
 
+def linear_rate_matrix(c) -> list[list[float]]:
+    """``L = d sigmadot/d v`` at fixed ``T_g`` (or ``|v_s|``) from a level's evaluation
+    terms ``c`` ([2c-7, 2c-8]; the layout of :meth:`ElementKernel.evaluate`'s terms:
+    ``x, 1 - alpha, alpha1, d1..d3, A_q, cD, wt, diag, cx``): the part of the stress rate's
+    structure ``s0 + L v + N phi`` that the hypoplastic and the relaxational level share."""
+    x, oma, alpha1, d1, d2, d3, Aq = c[0], c[2], c[4], c[8], c[9], c[10], c[12]
+    cD, wt, diag, cx = c[14], c[15], c[16], c[17]
+    a = (-oma + alpha1 * d1, -oma + alpha1 * d2, -oma + alpha1 * d3)  # d Ddot/d v_j
+    b = (Aq * oma * d1, Aq * oma * d2, Aq * oma * d3)  # dS/d v_j
+    dg, off = diag * oma, -diag * oma / 3.0
+    L = []
+    for i in range(3):
+        ci, wi, ei = cD[i], wt[i], off - cx[i] * x
+        row = [ci * a[0] + wi * b[0] + ei, ci * a[1] + wi * b[1] + ei,
+               ci * a[2] + wi * b[2] + ei]
+        row[i] += dg
+        L.append(row)
+    return L
+
+
 def deviator(v1, v2, v3):
     """``v_ll``, the deviator ``v*_i`` and ``v_s = sqrt(v*_ij v*_ij)`` of principal rates."""
     vll = v1 + v2 + v3

@@ -50,6 +50,7 @@ from gsh_lab.models.principal import (
     deviator,
     elastic_strain,
     generated_partials,
+    linear_rate_matrix,
     stress_terms,
 )
 
@@ -179,20 +180,9 @@ class RelaxationalKernel(ElementKernel):
         are linear in ``v`` at a given ``T_g``; ``v`` enters beyond that only through the
         ``T_c^2`` source of [Tg2] times ``d sigma/d T_g`` (``N = 0`` where ``alpha`` does not
         depend on ``T_g``, ``T_alpha = 0``)."""
-        x, oma, alpha1, lamT, lam1T, D, d1, d2, d3, us2, Aq = (
-            c[0], c[2], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12])
-        cD, wt, diag, cx, cT, Tdot0, RrF = c[14], c[15], c[16], c[17], c[18], c[19], c[20]
-        d = (d1, d2, d3)
-        a = (-oma + alpha1 * d1, -oma + alpha1 * d2, -oma + alpha1 * d3)  # d Ddot/d v_j
-        b = (Aq * oma * d1, Aq * oma * d2, Aq * oma * d3)  # dS/d v_j
-        dg, off = diag * oma, -diag * oma / 3.0
-        L = []
-        for i in range(3):
-            ci, wi, ei = cD[i], wt[i], off - cx[i] * x
-            row = [ci * a[0] + wi * b[0] + ei, ci * a[1] + wi * b[1] + ei,
-                   ci * a[2] + wi * b[2] + ei]
-            row[i] += dg
-            L.append(row)
+        lamT, lam1T, D, d, us2, Aq = c[5], c[6], c[7], (c[8], c[9], c[10]), c[11], c[12]
+        cD, wt, diag, cT, Tdot0, RrF = c[14], c[15], c[16], c[18], c[19], c[20]
+        L = linear_rate_matrix(c)
         D0, S0 = -lam1T * D, -Aq * lamT * us2
         s0 = [cD[i] * D0 + wt[i] * S0 - diag * lamT * d[i] + cT[i] * Tdot0 for i in range(3)]
         return s0, L, [cT[0] * RrF, cT[1] * RrF, cT[2] * RrF]
