@@ -146,7 +146,9 @@ def main(argv=None) -> int:
         print()
         print(per_test_table(per, tests))
     if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=2, default=str) + "\n")
+        from gsh_lab.fileio import atomic_write
+
+        atomic_write(args.json, json.dumps(out, indent=2, default=str) + "\n")
     return 0
 
 
