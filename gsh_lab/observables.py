@@ -80,6 +80,9 @@ WAVE_VARIABLES: dict[str, tuple[str, str, str]] = {
                "radially (= along radial, polarised axially), sqrt(K_xzxz/rho) [ew1]"),
     "c_s_rr": ("speed", "m/s", "quasi-elastic S-wave speed along the radial (xx) direction, "
                "polarised radially (yy), sqrt(K_xyxy/rho) [ew1]"),
+    "c_s_yx": ("speed", "m/s", "quasi-elastic S-wave speed along yy, polarised along xx (a "
+               "simple-shear device's bender elements: along the normal, polarised along the "
+               "shear; = c_s_rr wherever x, y, z are principal axes) [ew1]"),
     "c_p_a_softened": ("speed", "m/s", "P-wave speed along axial, softened: (1 - alpha) c_p_a "
                        "[ew4]"),
     "c_p_r_softened": ("speed", "m/s", "P-wave speed along radial, softened: (1 - alpha) c_p_r "
@@ -88,6 +91,8 @@ WAVE_VARIABLES: dict[str, tuple[str, str, str]] = {
                         "softened: (1 - alpha) c_s_ar [ew4]"),
     "c_s_rr_softened": ("speed", "m/s", "S-wave speed along radial polarised radially, "
                         "softened: (1 - alpha) c_s_rr [ew4]"),
+    "c_s_yx_softened": ("speed", "m/s", "S-wave speed along yy polarised along xx, softened: "
+                        "(1 - alpha) c_s_yx [ew4]"),
     "omega_0": ("rate", "1/s", "crossover (angular) frequency lambda T_g of the S waves: "
                 "diffusion below, propagation above [ew4]"),
     "decay_length_p_a": ("length", "m", "decay length 2 c/Gamma_p of the softened axial P "
@@ -99,6 +104,8 @@ WAVE_VARIABLES: dict[str, tuple[str, str, str]] = {
                           "wave along axial polarised radially (inf at T_g = 0) [ew4]"),
     "decay_length_s_rr": ("length", "m", "decay length 2 c/(lambda T_g) of the softened S "
                           "wave along radial polarised radially (inf at T_g = 0) [ew4]"),
+    "decay_length_s_yx": ("length", "m", "decay length 2 c/(lambda T_g) of the softened S "
+                          "wave along yy polarised along xx (inf at T_g = 0) [ew4]"),
 }
 VARIABLES.update(WAVE_VARIABLES)
 

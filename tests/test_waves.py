@@ -349,10 +349,14 @@ def test_outputs_key_at_stage_level_and_bad_input(tmp_path):
     res = CliRunner().invoke(cli, ["run", str(proto), "-o", str(out), "-q",
                                    "--set", "grain_density=2650kg/m^3"])
     assert res.exit_code == 0, res.output
-    # simple shear (the tensor element): refused with --waves
+    # simple shear (the tensor element): wave outputs along the lab axes
     res = CliRunner().invoke(cli, ["run", "simple_shear", "-o", str(tmp_path / "s.h5"),
-                                   "--waves"])
-    assert res.exit_code == 2 and "principal axes rotate (not supported)" in res.output
+                                   "--waves", "-q"])
+    assert res.exit_code == 0, res.output
+    with h5py.File(tmp_path / "s.h5") as f:
+        g = f["runs/dense/stages/00_shear"]
+        for name, (_, unit, _) in waves.WAVE_VARIABLES.items():
+            assert g[name].attrs["units"] == unit and g[name].shape == g["time"].shape
 
 
 def test_plot_kind_waves(tmp_path):
@@ -519,3 +523,90 @@ stages:
     lam = d["omega_0"][hot] / d["T_g"][hot]
     assert np.ptp(lam) < 1e-6 * lam.mean()  # omega_0 proportional to T_g
     assert d["omega_0"][-1] > 1e3 * d["omega_0"][1]
+
+
+# ---------------------------------------------------------------- the full-tensor element
+
+
+def _diagonal_states(n=5, seed=7):
+    rng = np.random.default_rng(seed)
+    u = np.zeros((n, 3, 3))
+    for k in range(n):
+        Delta = 10 ** rng.uniform(-4, -2.5)
+        dev = rng.normal(size=3)
+        dev -= dev.mean()
+        dev *= 0.5 * Delta / np.linalg.norm(dev)
+        u[k] = np.diag(dev - Delta / 3)
+    x = rng.uniform(0.88, 0.97, size=n)
+    return u, x, rng.uniform(0.0, 0.8, size=n), rng.uniform(1e-6, 1e-3, size=n)
+
+
+@pytest.mark.parametrize("T_g_is_state", [False, True])
+def test_tensor_wave_outputs_equal_the_principal_ones_on_principal_axes(T_g_is_state):
+    """Where x, y, z are principal axes of u, the lab-axis modes of the full-tensor path are
+    the principal formulas of wave_outputs: every output to rounding."""
+    params = load_parameter_set("I")
+    u, x, alpha, T_g = _diagonal_states()
+    lab = waves.tensor_wave_outputs(params, u, x, alpha, T_g, T_g_is_state)
+    principal = waves.wave_outputs(params, np.einsum("nii->ni", u), x, alpha, T_g,
+                                   T_g_is_state)
+    assert set(lab) == set(principal) == set(waves.WAVE_VARIABLES)
+    for name in principal:
+        assert np.allclose(lab[name], principal[name], rtol=1e-11, atol=0), name
+    # along principal axes the S wave along y polarised x is the one along x polarised y
+    assert np.allclose(principal["c_s_yx"], principal["c_s_rr"], rtol=1e-14, atol=0)
+
+
+def test_tensor_wave_speeds_are_those_of_the_rotated_principal_stiffness():
+    """An independent second path: at a state whose principal axes are rotated, the
+    lab-axis speeds of the full-tensor path equal the eigen-speeds of the principal
+    stiffness (zero shear components of the generated K) rotated into the lab axes, and
+    each named mode is the one polarised nearest its axis."""
+    u, B, A = _states(n=6, seed=5)
+    rho = 1400.0 * np.ones(len(u))
+    K = waves.stiffness_tensor(u, B, A)
+    lam, R = np.linalg.eigh(u)
+    Kp = waves.stiffness_tensor(np.einsum("ni,ij->nij", lam, np.eye(3)), B, A)
+    K_rot = np.einsum("nia,njb,nkc,nld,nabcd->nijkl", R, R, R, R, Kp)
+    assert np.allclose(K, K_rot, rtol=0, atol=1e-10 * np.abs(K).max())
+    for axis in range(3):
+        c, pol = waves.lab_axis_modes(K, rho, axis)
+        c_rot = np.sqrt(np.linalg.eigvalsh(waves.acoustic_tensor(K_rot, np.eye(3)[axis]))
+                        / rho[:, None])
+        assert np.allclose(c, c_rot, rtol=1e-10, atol=0)
+        # the quasi-P mode is polarised nearest the propagation, and faster than both S
+        k = np.argmax(np.abs(pol[:, axis, :]), axis=-1)
+        assert np.all(k == 2)
+        assert np.all(np.abs(pol[np.arange(len(k)), axis, k]) > 0.9)
+
+
+def test_simple_shear_waves_follow_the_sheared_state():
+    """protocols/simple_shear.yaml with wave outputs: at the start (x, y, z principal) the
+    S wave along y polarised x equals the one along x polarised y; shearing rotates the
+    principal axes and they part; the softened speeds are (1 - alpha) c; omega_0 is
+    lambda T_g of the level; and the quasi-elastic speeds are those of the full-tensor
+    stiffness at each output's elastic strain."""
+    text = (ROOT / "protocols" / "simple_shear.yaml").read_text().replace(
+        "    output: {points: 301}", "    output: {points: 61}\n    outputs: [waves]")
+    result = run_text(text)
+    params = result.scene.params
+    for sample in result.samples:
+        d = sample.stages[0].data
+        assert sample.stages[0].status == "completed"
+        assert d["c_s_yx"][0] == pytest.approx(d["c_s_rr"][0], rel=1e-12)
+        parted = np.abs(d["c_s_yx"] / d["c_s_rr"] - 1.0)
+        assert parted.max() > 1e-4, parted.max()  # rounding would be 1e-12
+        for name in ("c_p_a", "c_p_r", "c_s_ar", "c_s_rr", "c_s_yx"):
+            assert np.allclose(d[f"{name}_softened"], (1.0 - d["alpha"]) * d[name],
+                               rtol=1e-14, atol=0)
+        lamT = waves.relaxation_rate(params, d["density_ratio"], d["T_g"], False)
+        assert np.allclose(d["omega_0"], lamT, rtol=1e-14, atol=0)
+        u = -np.asarray(d["elastic_strain"])
+        assert np.abs(u[-1] - np.diag(np.diag(u[-1]))).max() > 1e-3 * np.abs(u[-1]).max()
+        x = d["density_ratio"]
+        pv = params.values
+        B = stiffness_B(x, pv["B0"], pv["rho_bar_over_rho_cp"], pv["B_exponent"])
+        K = waves.stiffness_tensor(u, B, shear_stiffness_A(B, pv["B_over_A"]))
+        c, _ = waves.lab_axis_modes(K, d["mass_density"], 1)
+        assert np.all(np.min(np.abs(c - d["c_s_yx"][:, None]), axis=-1)
+                      <= 1e-12 * d["c_s_yx"])

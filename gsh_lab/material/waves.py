@@ -265,7 +265,8 @@ def wave_outputs(params, u_principal, x, alpha, T_g, T_g_is_state: bool,
             return np.sqrt(np.where(K > 0.0, K, np.nan) / rho)
 
         c = {"c_p_a": speed(aaaa[..., 2]), "c_p_r": speed(aaaa[..., 0]),
-             "c_s_ar": speed(abab[..., 0, 2]), "c_s_rr": speed(abab[..., 0, 1])}
+             "c_s_ar": speed(abab[..., 0, 2]), "c_s_rr": speed(abab[..., 0, 1]),
+             "c_s_yx": speed(abab[..., 1, 0])}
         soft = 1.0 - np.asarray(alpha, dtype=float)
         out = {"mass_density": rho, **c}
         out.update({f"{k}_softened": soft * v for k, v in c.items()})
@@ -282,6 +283,79 @@ def wave_outputs(params, u_principal, x, alpha, T_g, T_g_is_state: bool,
         out["decay_length_p_r"] = decay(out["c_p_r_softened"], gamma_p["r"])
         out["decay_length_s_ar"] = decay(out["c_s_ar_softened"], lamT)
         out["decay_length_s_rr"] = decay(out["c_s_rr_softened"], lamT)
+        out["decay_length_s_yx"] = decay(out["c_s_yx_softened"], lamT)
+    return {k: np.asarray(v, dtype=float) for k, v in out.items()}
+
+
+def _decay(speed_, rate):
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(rate > 0.0, 2.0 * speed_ / np.where(rate > 0.0, rate, 1.0), np.inf)
+
+
+def lab_axis_modes(K, rho, axis: int):
+    """The three plane waves along the lab axis ``axis`` (0, 1, 2: x, y, z) for the
+    stiffness ``K`` (n, 3, 3, 3, 3) [Pa] and mass density ``rho`` (n,) [kg/m^3]:
+    ``(c, pol)``, the speeds (n, 3) [m/s] of the eigenvalues ``rho c^2`` of
+    ``Gamma_ij = K_i a a j`` [after ew1] and their unit polarisations (n, 3, 3) as columns;
+    NaN where an eigenvalue is not positive."""
+    return speeds_along(K, rho, np.eye(3)[axis])
+
+
+def _mode(c, pol, along: int, exclude=None):
+    """The speed (n,) of the mode whose polarisation lies nearest the lab axis ``along``
+    (among the modes not in ``exclude`` (n,) index array), and its index (n,)."""
+    weight = np.abs(pol[:, along, :])  # (n, 3): |component along the axis| of each mode
+    if exclude is not None:
+        weight = weight.copy()
+        weight[np.arange(len(weight)), exclude] = -1.0
+    k = np.argmax(weight, axis=-1)
+    return c[np.arange(len(k)), k], k
+
+
+def tensor_wave_outputs(params, u, x, alpha, T_g, T_g_is_state: bool,
+                        delta_exponent=PAPER_DELTA_EXPONENT) -> dict[str, np.ndarray]:
+    """:data:`WAVE_VARIABLES` at states whose principal axes are not the lab's (the
+    full-tensor element: simple shear rotates them), along the fixed lab axes.
+
+    ``u`` (n, 3, 3): the elastic strain, tension-positive, in the lab axes x, y, z (the
+    triaxial names' ``a`` = z, ``r`` = x). Along a lab axis that is not principal the
+    acoustic tensor ``Gamma_ij = K_i a a j`` is not diagonal: its three eigenvalues give a
+    quasi-P wave (the mode polarised nearest the propagation) and two quasi-S waves, named
+    by the lab axis nearest their polarisation (``c_s_ar``: along z, polarised nearest x;
+    ``c_s_rr``: along x, nearest y; ``c_s_yx``: along y, nearest x -- the bender reading of
+    a simple-shear device). The P damping rate takes the stiffness weights of
+    :func:`wave_outputs` in lab components, ``K_aall/(3 K_aaaa)``. Where x, y, z are
+    principal axes every output equals :func:`wave_outputs`' (tested).
+    """
+    p = params.values
+    x = np.asarray(x, dtype=float)
+    u = np.asarray(u, dtype=float)
+    B = stiffness_B(x, p["B0"], p["rho_bar_over_rho_cp"], p["B_exponent"])
+    A = shear_stiffness_A(B, p["B_over_A"])
+    rho = np.asarray(mass_density(params, x), dtype=float) * np.ones(len(u))
+    K = stiffness_tensor(u, B, A, delta_exponent)
+    modes = {axis: lab_axis_modes(K, rho, axis) for axis in range(3)}
+    c = {}
+    c["c_p_a"], p_z = _mode(*modes[2], along=2)
+    c["c_s_ar"], _ = _mode(*modes[2], along=0, exclude=p_z)
+    c["c_p_r"], p_x = _mode(*modes[0], along=0)
+    c["c_s_rr"], _ = _mode(*modes[0], along=1, exclude=p_x)
+    _, p_y = _mode(*modes[1], along=1)
+    c["c_s_yx"], _ = _mode(*modes[1], along=0, exclude=p_y)
+    soft = 1.0 - np.asarray(alpha, dtype=float)
+    out = {"mass_density": rho, **c}
+    out.update({f"{k}_softened": soft * v for k, v in c.items()})
+    lamT = relaxation_rate(params, x, T_g, T_g_is_state)
+    ratio = 1.0 / p["lambda_over_lambda1"] - 1.0  # (lambda1 - lambda)/lambda
+    with np.errstate(invalid="ignore", divide="ignore"):
+        gamma_p = {a: lamT * (1.0 + ratio * np.einsum("nbb->n", K[:, i, i])
+                              / (3.0 * K[:, i, i, i, i]))
+                   for a, i in (("a", 2), ("r", 0))}
+    out["omega_0"] = lamT
+    out["decay_length_p_a"] = _decay(out["c_p_a_softened"], gamma_p["a"])
+    out["decay_length_p_r"] = _decay(out["c_p_r_softened"], gamma_p["r"])
+    for name in ("s_ar", "s_rr", "s_yx"):
+        out[f"decay_length_{name}"] = _decay(out[f"c_{name}_softened"], lamT)
     return {k: np.asarray(v, dtype=float) for k, v in out.items()}
 
 
@@ -289,9 +363,13 @@ def stage_wave_outputs(data: dict, params, level) -> dict[str, np.ndarray]:
     """:func:`wave_outputs` from a stage's output arrays ``data`` (as collected by
     :mod:`gsh_lab.lab`: the compression-positive ``elastic_strain`` (n, 3, 3),
     ``density_ratio``, ``alpha``, ``T_g``) on the model level ``level``."""
-    u = -np.einsum("nii->ni", np.asarray(data["elastic_strain"], dtype=float))
-    return wave_outputs(params, u, data["density_ratio"], data["alpha"], data["T_g"],
-                        "T_g" in level.state_names)
+    u = -np.asarray(data["elastic_strain"], dtype=float)
+    off = u - np.einsum("nii->ni", u)[:, :, None] * np.eye(3)
+    if np.any(off != 0.0):  # principal axes other than x, y, z (the full-tensor element)
+        return tensor_wave_outputs(params, u, data["density_ratio"], data["alpha"],
+                                   data["T_g"], "T_g" in level.state_names)
+    return wave_outputs(params, np.einsum("nii->ni", u), data["density_ratio"], data["alpha"],
+                        data["T_g"], "T_g" in level.state_names)
 
 
 def add_wave_outputs(data: dict, scene, stage) -> dict:
@@ -305,20 +383,13 @@ def add_wave_outputs(data: dict, scene, stage) -> dict:
 
 def check_wave_request(protocol, params) -> None:
     """InputError (naming the protocol file and key path) if a stage requests wave outputs
-    the scene cannot give: a set without ``grain_density``, or a simple-shear stage (the
-    full-tensor element, whose principal axes rotate)."""
-    from gsh_lab.models.tensor import uses_tensor_element
-
+    the scene cannot give: a set without ``grain_density``."""
     wanted = [st for st in protocol.stages if OUTPUT_GROUP in st.outputs]
     if not wanted:
         return
     where = wanted[0].path + ".outputs"
     if params.get("grain_density") is None:
         raise InputError(_MISSING.format(params.name), protocol.source, where)
-    if uses_tensor_element(protocol.stages):
-        raise InputError("wave outputs are computed along fixed principal axes; a protocol "
-                         "with simple shear runs on the full-tensor element, whose principal "
-                         "axes rotate (not supported)", protocol.source, where)
 
 
 def isotropic_state_speeds(params, x, p, alpha=0.0) -> dict[str, float]:

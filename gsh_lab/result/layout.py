@@ -45,8 +45,8 @@ sample's initial state; SI units (Pa, s).
                element 'tensor' adds eps_xy, gamma_xy (= 2 eps_xy), sigma_xy [Pa],
                tau_over_sigma_n (sigma_xy/sigma_yy), principal_stress_angle [deg];
                a stage with outputs [waves] (--waves) adds c_p_a, c_p_r, c_s_ar,
-               c_s_rr and their *_softened [m/s], omega_0 [1/s], decay_length_p_a,
-               _p_r, _s_ar, _s_rr [m], mass_density [kg/m^3] (docs/waves.md)
+               c_s_rr, c_s_yx and their *_softened [m/s], omega_0 [1/s], decay_length_p_a,
+               _p_r, _s_ar, _s_rr, _s_yx [m], mass_density [kg/m^3] (docs/waves.md)
     attrs: status ('completed', 'stopped', 'failed', 'incomplete', 'skipped'),
            message, event, controls (JSON: kind and value per component x, y, z,
            or per measure -- axial, radial, p, q, sigma_s, volume -- for a stage

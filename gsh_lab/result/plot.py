@@ -910,6 +910,13 @@ def draw_waves(runs: dict, info: dict, png_path, title: str | None = None, dpi: 
     canvas = _Canvas(runs)
     extra = list(notes)
     iso_any = any(_isotropic(s) for st in have.values() for s in st)
+    # the strain axis: eps_a, or gamma_xy where the axial strain stays put (simple shear)
+    sheared = all(np.ptp(values(s, "eps_a")) == 0.0 and "gamma_xy" in s[2]
+                  for st in have.values() for s in st)
+    strain = "gamma_xy" if sheared else "eps_a"
+    strain_label = ("shear strain gamma_xy [%]" if sheared else "axial strain eps_a [%]")
+    wave_lines = _WAVE_LINES + ((("c_s_yx", "-.", "c_s_yx (S along y, x pol.)"),)
+                                if sheared else ())
     fits = []
     for sample, stages in have.items():
         if not stages:
@@ -933,8 +940,8 @@ def draw_waves(runs: dict, info: dict, png_path, title: str | None = None, dpi: 
             n = np.polyfit(np.log(p[ok]), np.log(joined("c_s_ar", iso)[ok]), 1)[0]
             fits.append(f"{sample}: d ln c_s_ar/d ln p = {n:.4f} along the path (at fixed "
                         "density the energy 2b-2 gives 1/6; Hardin-Richart 1/4)")
-        eps = joined("eps_a") * 100.0
-        for name, ls, _ in _WAVE_LINES:
+        eps = joined(strain) * 100.0
+        for name, ls, _ in wave_lines:
             b.plot(eps, joined(name), linestyle=ls, color=color, lw=1.3)
         c.plot(eps, joined("c_p_a_softened"), "-", color=color, lw=1.3)
         c.plot(eps, joined("c_s_ar_softened"), "--", color=color, lw=1.3)
@@ -968,17 +975,17 @@ def draw_waves(runs: dict, info: dict, png_path, title: str | None = None, dpi: 
     for axis in (a.xaxis, a.yaxis):
         axis.set_major_formatter(LogFormatter(labelOnlyBase=False))
         axis.set_minor_formatter(LogFormatter(labelOnlyBase=False, minor_thresholds=(2, 0.4)))
-    b.set(xlabel="axial strain eps_a [%]", ylabel="quasi-elastic speed c_qs [m/s]",
-          title="(b) quasi-elastic speeds against eps_a")
-    c.set(xlabel="axial strain eps_a [%]", ylabel="softened speed (1 - alpha) c_qs [m/s]",
+    b.set(xlabel=strain_label, ylabel="quasi-elastic speed c_qs [m/s]",
+          title=f"(b) quasi-elastic speeds against {strain}")
+    c.set(xlabel=strain_label, ylabel="softened speed (1 - alpha) c_qs [m/s]",
           title="(c) softened speeds (alpha dotted, right)")
     if hasattr(c, "_alpha_axis"):
         c._alpha_axis.set_ylabel("alpha (dotted)")
     d.set(xlabel="deviator stress q [kPa]", ylabel="speed ratio",
           title="(d) anisotropy: c_p_a/c_p_r (solid), c_s_ar/c_s_rr (dashed)")
-    e.set(yscale="log", xlabel="axial strain eps_a [%]",
+    e.set(yscale="log", xlabel=strain_label,
           ylabel="omega_0 = lambda T_g [1/s]", title="(e) crossover frequency omega_0")
-    f.set(yscale="log", xlabel="axial strain eps_a [%]", ylabel="decay length [m]",
+    f.set(yscale="log", xlabel=strain_label, ylabel="decay length [m]",
           title="(f) decay lengths: S 2c/(lambda T_g) dashed, P solid")
     for ax in axes.flat:
         ax.grid(True, alpha=0.3)
@@ -995,7 +1002,7 @@ def draw_waves(runs: dict, info: dict, png_path, title: str | None = None, dpi: 
     a.set_ylim(lo, hi * 4.0)  # room for the legend above the P speeds
     a.legend(handles=samples + styles_a, fontsize="x-small", loc="upper left", ncols=2)
     b.legend(handles=samples + [Line2D([], [], color="k", linestyle=ls, label=t)
-                                for _, ls, t in _WAVE_LINES], fontsize="small")
+                                for _, ls, t in wave_lines], fontsize="small")
     c.legend(handles=[Line2D([], [], color="k", ls="-", label="c_p_a softened"),
                       Line2D([], [], color="k", ls="--", label="c_s_ar softened")],
              fontsize="small")
