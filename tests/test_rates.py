@@ -264,3 +264,66 @@ def test_generated_files_are_current():
     for name in ("_rates_generated.py", "_tensor_rates_generated.py"):
         module = (ROOT / "gsh_lab" / "models" / name).read_text()
         assert f"generator sha256: {generator_digest('generate_element_rates.py')}" in module
+
+
+def _held_radial_solver():
+    from gsh_lab.models.rates import V_S, RateSolver
+
+    # sigma_xx, sigma_yy held, eps_zz at a rate: the drained triaxial's rows
+    return RateSolver(3, [0, 1], [(1, 0, 0), (0, 1, 0)], [[1, 0], [0, 1], [0, 0]],
+                      [0.0, 0.0, -1e-4], [], V_S)
+
+
+def test_two_roots_the_smaller_one_from_the_state_alone():
+    """|c*| > 1 with two admissible roots of (1 - |c*|^2) s^2 + 2 (a*.c*) s - |a*|^2 = 0:
+    the solve takes the smaller (the branch of the unique root, on which the control
+    determinant keeps the sign of det(M)), whatever was solved before -- a right-hand side
+    that depended on the solves before it would be discontinuous in time."""
+    L = [[1e8, 0.0, 0.0], [0.0, 1e8, 0.0], [0.0, 0.0, 1e8]]
+    N = [1.5e8, 1.5e8, 0.0]  # c = (1.5, 1.5, 0): |c*|^2 = 1.5
+    s0, g = (0.0, 0.0, 0.0), [0.0, 0.0]
+    # the roots by hand: a* = 1e-4 (1, 1, -2)/3, c* = 1.5 (1, 1, -2)/3
+    al, be, ga = 1.0 - 1.5, 1e-4, 2e-8 / 3.0
+    sq = math.sqrt(be * be + al * ga)
+    small, large = sorted(((-be + sq) / al, (-be - sq) / al))
+    assert 0.0 < small < large
+    fresh = _held_radial_solver()
+    v = fresh.solve(s0, L, N, g)
+    assert fresh.ok and fresh.phi == pytest.approx(small, rel=1e-12)
+    assert fresh.det > 0.0  # det(M) = 1e16 > 0, and 1 + grad(phi).c > 0 on this branch
+    assert max(map(abs, fresh._residual(v, s0, L, N, g))) <= 1e-12 * 1e8 * 1e-4
+    # the larger root solves the rows too, but past the fold: 1 + grad(phi).c < 0 there
+    v_large = [a - c * large for a, c in zip((0.0, 0.0, -1e-4), (1.5, 1.5, 0.0))]
+    assert max(map(abs, fresh._residual(v_large, s0, L, N, g))) <= 1e-12 * 1e8 * 1e-4
+    assert 1.0 + fresh._grad_dot(v_large, large, (1.5, 1.5, 0.0)) < 0.0
+    # after a solve with a large phi elsewhere (one root), the same state: the same answer
+    used = _held_radial_solver()
+    used.solve(s0, L, [0.5e8, 0.5e8, 0.0], [5e3, 5e3])
+    used.phi = 10.0 * large  # (whatever the last solve left behind)
+    assert used.solve(s0, L, N, g) == v and used.phi == fresh.phi and used.det == fresh.det
+
+
+def test_a_returned_solve_holds_its_rows():
+    """Where v = a - c phi cancels digits and the corrections do not settle, the solve
+    returns None (Newton's method then decides, counted) rather than rates that miss the
+    held stresses: every solve that returns rates holds the rows to rounding."""
+    returned = 0
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        L0 = rng.normal(0, 1e8, (3, 3))
+        L0[np.diag_indices(3)] += 5e8
+        N = list(rng.normal(0, 1e8, 3))
+        for eps in (1e-2, 1e-6, 1e-8, 1e-10, 1e-12, 1e-14):
+            L = L0.copy()
+            L[1, 0] = 0.7 * L[0, 0]
+            L[1, 1] = 0.7 * L[0, 1] * (1 + eps)  # the held block nearly singular
+            sol = _held_radial_solver()
+            v = sol.solve((0.0, 0.0, 0.0), L.tolist(), N, [0.0, 0.0])
+            if v is None:
+                assert not sol.ok
+                continue
+            returned += 1
+            scale = max(abs(L[i][j] * v[j]) for i in range(3) for j in range(3))
+            res = sol._residual(v, (0.0, 0.0, 0.0), L.tolist(), N, [0.0, 0.0])
+            assert max(map(abs, res)) <= 1e-10 * scale, (seed, eps)
+    assert returned >= 2  # the well-conditioned ones are solved in closed form

@@ -25,8 +25,11 @@ this is solved in closed form (:meth:`RateSolver.solve`): with
 
   For ``|c*| < 1`` it has exactly one root ``s >= 0`` (the product of the roots is
   ``<= 0``). Otherwise it has none or two: the held stresses then do not fix the rates
-  (none: they cannot be held; two: the root nearest to the last solve's ``v_s`` is taken,
-  as Newton's method warm-started there would) -- the piecewise-linear structure of
+  (none: they cannot be held; two: the smaller root is taken, a function of the state
+  alone -- the one where ``F(s) = |a* - s c*| - s`` falls through zero, as the unique root
+  of ``|c*| < 1`` does, so that the control determinant below keeps the sign of
+  ``det(M)``; the larger root lies past the fold where the two meet, the peak at which
+  the stage's ``stress_target_singular`` event stops it) -- the piecewise-linear structure of
   ``L v + N |v_s|`` the axisymmetric fast path uses per branch
   (:mod:`gsh_lab.models.axisymmetric`), here in any mode.
 * **relaxational, dense flow without viscosity** ``phi = theta = v_s^2 + (zeta1/eta1)
@@ -139,7 +142,7 @@ class RateSolver:
         # the common case (held stresses of components of their own), indexed directly
         unit = [[1.0 if k == i else 0.0 for k in range(n)] for i in self.S]
         self.own = self.W == unit and [list(col) for col in zip(*self.A)] == unit
-        self.phi = 0.0  # the last solve's phi (root choice where two are admissible)
+        self.phi = 0.0  # the last solve's phi (read by the callers of the closures)
         self.det = 1.0  # the last solve's control determinant
         self.ok = True  # did the last solve find admissible rates?
         self.corrections = 0  # solves that needed the one correction step
@@ -204,7 +207,8 @@ class RateSolver:
         # the root of a quadratic, to a few ulp)
         lost = max((abs(c[j] * phi) / (abs(v[j]) + 1e-300 * vmax) for j in range(n) if c[j]),
                    default=0.0) if vmax else 0.0
-        for _ in range(MAX_CORRECTIONS if lost > 1e2 else 0):
+        converged = lost <= 1e2
+        for _ in range(MAX_CORRECTIONS if not converged else 0):
             res = self._residual(v, s0, L, N, g)
             u = [sum(inv[r][k] * res[k] for k in range(m)) for r in range(m)]
             if self.own:
@@ -220,7 +224,11 @@ class RateSolver:
             gd = self._grad_dot(v, phi, c)
             self.corrections += 1
             if max(abs(x) for x in step) <= 1e-13 * vmax:
+                converged = True
                 break
+        if not converged:  # the corrections did not settle: Newton's method decides (counted)
+            self.phi, self.ok, self.det = phi, False, det * (1.0 + gd)
+            return None
         self.phi, self.ok = phi, True
         self.det = det * (1.0 + gd)
         return v
@@ -266,7 +274,9 @@ class RateSolver:
             roots = [r for r in ((-be + sq) / al, (-be - sq) / al) if r.real >= 0.0]
             if not roots:
                 return None
-            return min(roots, key=lambda r: abs(r.real - self.phi.real))
+            # two: the smaller, on the branch of the unique root (module docstring) -- a
+            # function of the state, not of the solves before it
+            return min(roots, key=lambda r: r.real)
         z = self.z
         da, ta = self._dev(a)
         dc, tc = self._dev(c)
@@ -295,8 +305,9 @@ class RateSolver:
     def solve_batch(self, s0, L, N, g):
         """:meth:`solve` over arrays (every argument's entries arrays over the states, ``g``
         a list of ``m`` arrays or scalars): ``(v, phi, det, ok)`` with ``v`` an ``(n, k)``
-        array. Where two roots are admissible (``v_s`` kind, ``|c*| >= 1``) the states are
-        marked not ``ok`` (the caller solves them one by one, continuing from a neighbour)."""
+        array. Where two roots are admissible (``v_s`` kind, ``|c*| >= 1``) or ``v = a - c
+        phi`` cancels digits (``|c_j phi| > 100 |v_j|``: :meth:`solve` corrects those) the
+        states are marked not ``ok``: the caller solves them one by one (:meth:`solve`)."""
         n, m, S, b, A = self.n, self.m, self.S, self.b, self.A
         with np.errstate(all="ignore"):
             if self.own:
@@ -360,6 +371,8 @@ class RateSolver:
                             + self.z * tv * sum(diag[j] * c[j] for j in range(n)))
             det_full = det * (1.0 + gd)
             ok = ok & np.isfinite(v).all(axis=0) & np.isfinite(det_full) & (det != 0.0)
+            for j in range(n):  # digits lost to cancellation: one by one, corrected there
+                ok = ok & ~(np.abs(c[j] * phi) > 1e2 * np.abs(v[j]))
         return v, phi, det_full, ok
 
 
