@@ -552,16 +552,18 @@ class ElementSystem:
         with ``state`` (the generated state's arrays), ``v`` (3, n), ``ok``, ``det``,
         ``sigma`` (3, n). States where the vectorised closed form does not decide (outside
         the physical domain, two admissible roots, a fallback to Newton's method) are
-        evaluated one by one (:meth:`at`). Cached for the same ``Y`` object."""
+        evaluated one by one (:meth:`at`). Cached for the same states and times."""
         cache = getattr(self, "_batch_cache", None)
+        tk = np.array(np.broadcast_to(np.asarray(t, dtype=float), (Y.shape[1],)))
         if cache is not None and (cache[0] is Y or (cache[0].shape == Y.shape
-                                                    and np.array_equal(cache[0], Y))):
+                                                    and np.array_equal(cache[0], Y))) \
+                and np.array_equal(cache[2], tk):  # (the goal may depend on t: pulls)
             return cache[1]  # (the grid's events and the outputs on the same grid)
         t = np.broadcast_to(np.asarray(t, dtype=float), (Y.shape[1],))
         n = Y.shape[1]
         if n <= SMALL_GRID:  # a few states: one by one is cheaper than numpy's overhead
             out = self._batch_at_small(t, Y)
-            self._batch_cache = (np.array(Y, dtype=float), out)
+            self._batch_cache = (np.array(Y, dtype=float), out, tk)
             return out
         funcs = self.kernel.rates_functions(self.Ta2, arrays=True) if hasattr(
             self.kernel, "rates_functions") else None
@@ -614,7 +616,7 @@ class ElementSystem:
             out["det"][i] = det_i
             out["sigma"][:, i] = sig_i
             out.setdefault("scalar", []).append(i)
-        self._batch_cache = (np.array(Y, dtype=float), out)
+        self._batch_cache = (np.array(Y, dtype=float), out, tk)
         return out
 
     def _batch_at_small(self, t, Y):

@@ -683,8 +683,10 @@ class TensorElementSystem:
         applies (simple shear), one by one elsewhere: a dict with ``state``, ``v`` (6, n),
         ``det``, ``sigma`` (6, n) and ``scalar`` (the states done one by one)."""
         cache = getattr(self, "_batch_cache", None)
+        tk = np.array(np.broadcast_to(np.asarray(t, dtype=float), (Y.shape[1],)))
         if cache is not None and (cache[0] is Y or (cache[0].shape == Y.shape
-                                                    and np.array_equal(cache[0], Y))):
+                                                    and np.array_equal(cache[0], Y))) \
+                and np.array_equal(cache[2], tk):  # (the goal may depend on t: pulls)
             return cache[1]
         n = Y.shape[1]
         t = np.broadcast_to(np.asarray(t, dtype=float), (n,))
@@ -732,7 +734,7 @@ class TensorElementSystem:
             out["det"][i] = float(np.real(det_i))
             out["sigma"][:, i] = sig_i
             out.setdefault("scalar", []).append(i)
-        self._batch_cache = (np.array(Y, dtype=float), out)
+        self._batch_cache = (np.array(Y, dtype=float), out, tk)
         return out
 
     def batch_residual(self, t, Y):

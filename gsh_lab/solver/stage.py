@@ -291,9 +291,21 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
     for ev in events:  # the planned until event is not met at the start: its crossing is later
         if ev.name != planned_event and already_met(ev, ev.function(t0, y0)):
             return fallback("an event holds at the stage start")
-    t = output_times(t0, t_end, *output)
+    # odeint runs in the stage's own time tau = t - t0 (as the stepping loop does): a short
+    # stage late in a protocol would otherwise step below the spacing of doubles at t0
+    tau = output_times(0.0, t_end - t0, *output)
+    t = t0 + tau
+    t[-1] = t_end
     fun = getattr(system, "rhs_grid", None) or getattr(system, "rhs_list", system.rhs)
     jac = getattr(system, "jacobian_list", system.jacobian)
+    if t0 != 0.0:  # (the first stage, t0 = 0, calls the system directly)
+        fun_t, jac_t = fun, jac
+
+        def fun(tau_, y_):
+            return fun_t(t0 + tau_, y_)
+
+        def jac(tau_, y_):
+            return jac_t(t0 + tau_, y_)
     bounds = [ev.bound for ev in events if ev.bound is not None]
     if bounds:  # past a bound the stage breaks down: odeint gives up at once (NaN)
         unbounded, nan = fun, [math.nan] * len(y0)
@@ -304,7 +316,7 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
                     return nan
             return unbounded(t_, y_)
     h0, extra = 0.0, 0
-    if len(t) > 2 and t[1] - t[0] < 1e-3 * (t[-1] - t[0]):
+    if len(tau) > 2 and tau[1] - tau[0] < 1e-3 * (tau[-1] - tau[0]):
         # LSODA bounds its first step by the first output interval; where that is much
         # shorter than the stage (logarithmic outputs) it would then climb for a dozen steps
         # to the size the stepping loop starts with: the same initial step as scipy's
@@ -315,14 +327,14 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
             return np.asarray(fun(t_, y_), dtype=float)
 
         try:
-            h0 = float(select_initial_step(f, t0, y0, t[-1], np.inf, f(t0, y0), 1.0, 1,
+            h0 = float(select_initial_step(f, 0.0, y0, tau[-1], np.inf, f(0.0, y0), 1.0, 1,
                                            m.safety * rtol, m.safety * np.asarray(atol)))
             extra = 2
         except (ArithmeticError, ValueError, TypeError):
             h0 = 0.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        Y, info = odeint(fun, y0, t, Dfun=jac, tfirst=True, rtol=m.safety * rtol,
+        Y, info = odeint(fun, y0, tau, Dfun=jac, tfirst=True, rtol=m.safety * rtol,
                          atol=m.safety * np.asarray(atol), full_output=True, h0=h0,
                          mxstep=max(int(max_steps) // max(len(t) - 1, 1), 10))
     # on failure the counters of the later output rows are not defined: use the system's own
@@ -435,10 +447,12 @@ def _dense_maker(solver, late=None):
         integ = solver._lsoda_solver._integrator
         n = solver.n
 
-        def lsoda(s):
-            order, h = int(integ.iwork[14]), float(integ.rwork[11])
+        def lsoda(s):  # scipy's LSODA._dense_output_impl (scipy >= 1.8), copied at the step
+            order, h = int(integ.iwork[13]), float(integ.rwork[11])  # the order last used
             yh = np.reshape(integ.rwork[20:20 + (order + 1) * n], (n, order + 1),
                             order="F").copy()
+            if integ.iwork[14] < order:  # the order drops: the last column is not updated
+                yh[:, -1] *= (h / float(integ.rwork[10])) ** order
             t_old, t = s.t_old, s.t
             return lambda: LsodaDenseOutput(t_old, t, h, order, yh)
 
