@@ -274,11 +274,12 @@ def _held_radial_solver():
                       [0.0, 0.0, -1e-4], [], V_S)
 
 
-def test_two_roots_the_smaller_one_from_the_state_alone():
+def test_two_roots_not_the_history_of_solves():
     """|c*| > 1 with two admissible roots of (1 - |c*|^2) s^2 + 2 (a*.c*) s - |a*|^2 = 0:
-    the solve takes the smaller (the branch of the unique root, on which the control
-    determinant keeps the sign of det(M)), whatever was solved before -- a right-hand side
-    that depended on the solves before it would be discontinuous in time."""
+    the solve takes the root on the stage's branch (its control determinant keeps the sign
+    of the stage's first solve; the smaller root where no solve came before), whatever was
+    solved in between -- a right-hand side that depended on the solves before it would be
+    discontinuous in time."""
     L = [[1e8, 0.0, 0.0], [0.0, 1e8, 0.0], [0.0, 0.0, 1e8]]
     N = [1.5e8, 1.5e8, 0.0]  # c = (1.5, 1.5, 0): |c*|^2 = 1.5
     s0, g = (0.0, 0.0, 0.0), [0.0, 0.0]
@@ -327,3 +328,34 @@ def test_a_returned_solve_holds_its_rows():
             res = sol._residual(v, (0.0, 0.0, 0.0), L.tolist(), N, [0.0, 0.0])
             assert max(map(abs, res)) <= 1e-10 * scale, (seed, eps)
     assert returned >= 2  # the well-conditioned ones are solved in closed form
+
+
+def test_two_roots_the_branch_of_the_stage():
+    """One held component, the same two roots with det(M) = +1e8 and -1e8 (L and N both
+    negated): on a stage whose determinant started positive the solve takes the root at
+    which det(M) (1 + grad(phi).c) is positive -- the smaller with det(M) > 0, the larger
+    with det(M) < 0 (where the branches swap); the two roots' determinants have opposite
+    signs."""
+    from gsh_lab.models.rates import V_S, RateSolver
+
+    def solver(ref):
+        sol = RateSolver(3, [0], [(1, 0, 0)], [[1], [0], [0]], [0.0, 0.0, -1e-4], [], V_S)
+        sol.ref_sign = ref
+        return sol
+
+    # c = (1.3, 0, 0): |c*|^2 = 2/3 1.69 > 1, a*.c* > 0, discriminant > 0: two roots
+    al, be, ga = 1.0 - 1.69 * 2 / 3, 1.3e-4 / 3, 2e-8 / 3
+    sq = math.sqrt(be * be + al * ga)
+    small, large = sorted(((-be + sq) / al, (-be - sq) / al))
+    assert 0.0 < small < large
+    for l, want in ((1e8, small), (-1e8, large)):
+        L = [[l, 0.0, 0.0], [0.0, 1e8, 0.0], [0.0, 0.0, 1e8]]
+        N = [1.3 * l, 0.0, 0.0]
+        sol = solver(1.0)
+        v = sol.solve((0.0, 0.0, 0.0), L, N, [0.0])
+        assert v is not None and sol.phi == pytest.approx(want, rel=1e-12)
+        assert sol.det > 0.0
+        fresh = solver(None)  # no solve before: the smaller root, and its sign recorded
+        fresh.solve((0.0, 0.0, 0.0), L, N, [0.0])
+        assert fresh.phi == pytest.approx(small, rel=1e-12)
+        assert fresh.ref_sign == (1.0 if l > 0 else -1.0)

@@ -25,11 +25,14 @@ this is solved in closed form (:meth:`RateSolver.solve`): with
 
   For ``|c*| < 1`` it has exactly one root ``s >= 0`` (the product of the roots is
   ``<= 0``). Otherwise it has none or two: the held stresses then do not fix the rates
-  (none: they cannot be held; two: the smaller root is taken, a function of the state
-  alone -- the one where ``F(s) = |a* - s c*| - s`` falls through zero, as the unique root
-  of ``|c*| < 1`` does, so that the control determinant below keeps the sign of
-  ``det(M)``; the larger root lies past the fold where the two meet, the peak at which
-  the stage's ``stress_target_singular`` event stops it) -- the piecewise-linear structure of
+  (none: they cannot be held; two: at one root ``F(s) = |a* - s c*| - s`` falls through
+  zero, at the other it rises, so ``1 + grad(phi) . c`` -- and with it the control
+  determinant below -- has opposite signs at the two. The root taken is the one whose
+  control determinant has the sign it had at the stage's first solve, its start state:
+  the branch the stage is on, which it leaves only through the fold where the two roots
+  meet and the determinant vanishes -- the peak at which the stage's
+  ``stress_target_singular`` event stops it. A function of the state and of the stage's
+  start, not of the solves in between) -- the piecewise-linear structure of
   ``L v + N |v_s|`` the axisymmetric fast path uses per branch
   (:mod:`gsh_lab.models.axisymmetric`), here in any mode.
 * **relaxational, dense flow without viscosity** ``phi = theta = v_s^2 + (zeta1/eta1)
@@ -143,6 +146,9 @@ class RateSolver:
         unit = [[1.0 if k == i else 0.0 for k in range(n)] for i in self.S]
         self.own = self.W == unit and [list(col) for col in zip(*self.A)] == unit
         self.phi = 0.0  # the last solve's phi (read by the callers of the closures)
+        #: sign of the control determinant at the stage's first solve (its start state): the
+        #: branch a two-root solve keeps (module docstring); None until then
+        self.ref_sign = None
         self.det = 1.0  # the last solve's control determinant
         self.ok = True  # did the last solve find admissible rates?
         self.corrections = 0  # solves that needed the one correction step
@@ -193,7 +199,7 @@ class RateSolver:
         else:
             a = [b[j] + sum(A[j][k] * p[k] for k in range(m)) for j in range(n)]
             c = [sum(A[j][k] * q[k] for k in range(m)) for j in range(n)]
-        phi = self._phi(a, c)
+        phi = self._phi(a, c, det)
         if phi is None:
             self.ok, self.det = False, det
             return None
@@ -226,12 +232,22 @@ class RateSolver:
             if max(abs(x) for x in step) <= 1e-13 * vmax:
                 converged = True
                 break
-        if not converged:  # the corrections did not settle: Newton's method decides (counted)
-            self.phi, self.ok, self.det = phi, False, det * (1.0 + gd)
-            return None
+        if not converged:  # the steps did not fall below 1e-13: accepted only if v holds
+            res = self._residual(v, s0, L, N, g)  # the rows to 1e-10 of their terms
+            scale = max([abs(L[i][j] * v[j]) for i in range(n) for j in range(n)]
+                        + [abs(N[i] * phi) for i in range(n)] + [abs(x) for x in g] + [1e-300])
+            if max(abs(x) for x in res) > 1e-10 * scale:  # Newton's method decides (counted)
+                self.phi, self.ok, self.det = phi, False, det * (1.0 + gd)
+                return None
         self.phi, self.ok = phi, True
         self.det = det * (1.0 + gd)
+        self.keep_sign(self.det)
         return v
+
+    def keep_sign(self, det) -> None:
+        """Record the sign of the first solve's control determinant (:attr:`ref_sign`)."""
+        if self.ref_sign is None and det.real != 0.0:
+            self.ref_sign = 1.0 if det.real > 0.0 else -1.0
 
     def _residual(self, v, s0, L, N, g):
         """Each row's ``W sdot - K v_i - g`` at ``v`` (with ``phi(v)``)."""
@@ -254,8 +270,9 @@ class RateSolver:
         t = sum(x[j] * self.diag[j] for j in range(self.n)) / 3.0
         return [x[j] - t * self.diag[j] for j in range(self.n)], 3.0 * t
 
-    def _phi(self, a, c):
-        """The admissible root ``phi`` of ``phi = phi(a - c phi)`` (module docstring)."""
+    def _phi(self, a, c, det=1.0):
+        """The admissible root ``phi`` of ``phi = phi(a - c phi)`` (module docstring; ``det``
+        is ``det(M)``, the factor of the control determinant that decides between two)."""
         mult = self.mult
         if self.kind == V_S:
             da, _ = self._dev(a)
@@ -271,12 +288,20 @@ class RateSolver:
                 return ga / (be + sq) if be.real > 0.0 else (sq - be) / al
             if al == 0.0:
                 return ga / (2.0 * be) if be.real > 0.0 else None
-            roots = [r for r in ((-be + sq) / al, (-be - sq) / al) if r.real >= 0.0]
-            if not roots:
-                return None
-            # two: the smaller, on the branch of the unique root (module docstring) -- a
-            # function of the state, not of the solves before it
-            return min(roots, key=lambda r: r.real)
+            roots = sorted((r for r in ((-be + sq) / al, (-be - sq) / al) if r.real >= 0.0),
+                           key=lambda r: r.real)
+            if len(roots) < 2:
+                return roots[0] if roots else None
+            # two: the one whose control determinant det (1 + grad(phi) . c) keeps the
+            # stage's sign (module docstring); before any solve, the smaller (F falls there)
+            want = self.ref_sign
+            if want is None:
+                return roots[0]
+            for r in roots:
+                v = [a[j] - c[j] * r for j in range(self.n)]
+                if (det * (1.0 + self._grad_dot(v, r, c))).real * want > 0.0:
+                    return r
+            return None
         z = self.z
         da, ta = self._dev(a)
         dc, tc = self._dev(c)
@@ -526,6 +551,8 @@ def principal_closure(solver: RateSolver, goal_rates, target=None, pull0=0.0, pu
         if theta and not (c1 or c2 or c3):  # sdot does not depend on theta (T_alpha = 0)
             phi = Qa + 9.0 * z * ma * ma
             solver.phi, solver.ok, solver.det = phi, True, det
+            if solver.ref_sign is None:
+                solver.keep_sign(det)
             return a1, a2, a3, phi
         mc = (c1 + c2 + c3) / 3.0
         dc1, dc2, dc3 = c1 - mc, c2 - mc, c3 - mc
@@ -564,6 +591,8 @@ def principal_closure(solver: RateSolver, goal_rates, target=None, pull0=0.0, pu
         else:
             gd = gc / phi if phi > 0.0 else 0.0
         solver.phi, solver.ok, solver.det = phi, True, det * (1.0 + gd)
+        if solver.ref_sign is None:
+            solver.keep_sign(solver.det)
         return v1, v2, v3, phi
 
     return solve
@@ -638,6 +667,8 @@ def single_row_closure(solver: RateSolver, goal_rate: float, target=None, pull0=
         else:
             gd = mult[i] * dvi * ci / phi if phi > 0.0 else 0.0
         solver.phi, solver.ok, solver.det = phi, True, M * (1.0 + gd)
+        if solver.ref_sign is None:
+            solver.keep_sign(solver.det)
         return vi, phi
 
     return solve
