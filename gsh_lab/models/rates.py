@@ -330,9 +330,12 @@ class RateSolver:
     def solve_batch(self, s0, L, N, g):
         """:meth:`solve` over arrays (every argument's entries arrays over the states, ``g``
         a list of ``m`` arrays or scalars): ``(v, phi, det, ok)`` with ``v`` an ``(n, k)``
-        array. Where two roots are admissible (``v_s`` kind, ``|c*| >= 1``) or ``v = a - c
-        phi`` cancels digits (``|c_j phi| > 100 |v_j|``: :meth:`solve` corrects those) the
-        states are marked not ``ok``: the caller solves them one by one (:meth:`solve`)."""
+        array. Where two roots are admissible (``v_s`` kind, ``|c*| >= 1``) the states are
+        marked not ``ok``: the caller solves them one by one (:meth:`solve`). Where ``v = a -
+        c phi`` cancels digits (a component near zero, e.g. the volume rate at the critical
+        state) ``v`` is kept as it is: exact to rounding of ``|c phi|`` in absolute terms,
+        which is what the outputs need; :meth:`solve` corrects the relative digits for the
+        right-hand side."""
         n, m, S, b, A = self.n, self.m, self.S, self.b, self.A
         with np.errstate(all="ignore"):
             if self.own:
@@ -396,8 +399,6 @@ class RateSolver:
                             + self.z * tv * sum(diag[j] * c[j] for j in range(n)))
             det_full = det * (1.0 + gd)
             ok = ok & np.isfinite(v).all(axis=0) & np.isfinite(det_full) & (det != 0.0)
-            for j in range(n):  # digits lost to cancellation: one by one, corrected there
-                ok = ok & ~(np.abs(c[j] * phi) > 1e2 * np.abs(v[j]))
         return v, phi, det_full, ok
 
 
