@@ -78,4 +78,32 @@ def test_readme_commands_run_in_order_do_not_collide():
             for target in [t for part in line.split("&&") for t in _outputs(part.strip())]:
                 assert target not in seen, f"{line!r} writes {target}, as {seen[target]!r}"
                 seen[target] = line
-    assert "drained_triaxial.h5" in seen and "set_II.png" in seen and "grid.h5" in seen
+    assert "drained_triaxial.h5" in seen and "stiff.png" in seen and "grid.h5" in seen
+
+
+def test_readme_run_lines_validate():
+    """Every `gsh-lab run` line of README's command blocks whose protocol is shipped is
+    accepted by `gsh-lab validate` with the same parameter set, overrides and level (a
+    line a new user copies must not fail on its input)."""
+    from click.testing import CliRunner
+
+    from gsh_lab.cli import cli
+    from gsh_lab.resources import shipped_files
+
+    shipped = shipped_files("protocols")
+    readme = (ROOT / "README.md").read_text()
+    checked = 0
+    for block in re.findall(r"```sh\n(.+?)\n```", readme, flags=re.S):
+        for line in block.splitlines():
+            for part in line.split("#")[0].split("&&"):
+                words = part.split()
+                if words[:2] != ["gsh-lab", "run"] or words[2] not in shipped:
+                    continue
+                args = ["validate", words[2]]
+                for opt in ("--params", "--set", "--level"):
+                    args += [w for i, w in enumerate(words[:-1]) if w == opt
+                             for w in (w, words[i + 1])]
+                res = CliRunner().invoke(cli, args)
+                assert res.exit_code == 0, f"{line!r}: {res.output}"
+                checked += 1
+    assert checked >= 5
