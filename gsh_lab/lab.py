@@ -41,6 +41,7 @@ from gsh_lab.models.controls import (  # noqa: F401 (_drives: the name tests and
     MAX_STAGE_DURATION,
     SINGULAR_STIFFNESS_RATIO,
     batched_events,
+    planned_end,
 )
 from gsh_lab.models.controls import stage_drives as _drives
 from gsh_lab.models.element import (
@@ -553,36 +554,14 @@ def _jamming(breakdown, system, integ, t_out, eps_s0: float):
 
 
 def _planned_end(stage: StageSpec, system, y, t: float, events: list[Event]):
-    """``(t_end, until_event_name, message)`` if the stage's end is known in advance: its
-    duration, or an ``until`` crossing of time or of a strain-rate driven component (whose
-    strain is linear in time), whichever comes first; None otherwise."""
-    ends = []
-    if stage.duration is not None:
-        ends.append((t + stage.duration, None, "reached the stage duration"))
+    """:func:`gsh_lab.models.controls.planned_end` with the principal strains of the
+    strain-rate driven components (and ``eps_a``)."""
     strain_now = to_user(list(map(float, y[:3])))
     driven = {("eps_xx", "eps_yy", "eps_zz")[i]: (d.rate, strain_now[i])  # compression-positive
               for i, d in enumerate(system.drives) if d.kind == STRAIN_RATE and d.weights is None}
     if "eps_zz" in driven:
         driven["eps_a"] = driven["eps_zz"]
-    by_name = {ev.name: ev for ev in events}
-    for cond in stage.until:
-        if cond.kind == "stationary":
-            continue
-        if cond.variable == "time":
-            rate, now = 1.0, t
-        elif cond.variable in driven:
-            rate, now = driven[cond.variable]
-        else:
-            continue
-        gap = cond.value - now
-        if rate == 0.0 or gap == 0.0 or (gap > 0) != (rate > 0):
-            continue  # never crossed, or already met (the stepping loop reports it)
-        if (cond.kind == "rises_to" and rate < 0) or (cond.kind == "falls_to" and rate > 0):
-            continue
-        ev = by_name.get(f"until_{cond.variable}")
-        if ev is not None and gap / rate <= MAX_STAGE_DURATION:  # else: the time bound first
-            ends.append((t + gap / rate, ev.name, ev.message))
-    return min(ends, key=lambda e: e[0]) if ends else None
+    return planned_end(stage, driven, t, events)
 
 
 def _integrate(scene: Scene, stage: StageSpec, system, y, t: float, events: list[Event]):

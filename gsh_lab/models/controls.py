@@ -134,3 +134,34 @@ def batched_events(system, t: float, y, events: list) -> list:
             ev = replace(ev, batch=lambda t_, Y, n=ev.name: system.batch_breakdown(t_, Y)[n])
         out.append(ev)
     return out
+
+
+def planned_end(stage: StageSpec, driven: dict, t: float, events: list):
+    """``(t_end, until_event_name, message)`` if the stage's end is known in advance: its
+    duration, or an ``until`` crossing of time or of a variable in ``driven`` (``name ->
+    (rate, value now)``, compression-positive: the strains of strain-rate driven components,
+    linear in time), whichever comes first; None otherwise. Each element says which of its
+    variables are driven (:func:`gsh_lab.lab._planned_end`,
+    :func:`gsh_lab.models.tensor.planned_end`)."""
+    ends = []
+    if stage.duration is not None:
+        ends.append((t + stage.duration, None, "reached the stage duration"))
+    by_name = {ev.name: ev for ev in events}
+    for cond in stage.until:
+        if cond.kind == "stationary":
+            continue
+        if cond.variable == "time":
+            rate, now = 1.0, t
+        elif cond.variable in driven:
+            rate, now = driven[cond.variable]
+        else:
+            continue
+        gap = cond.value - now
+        if rate == 0.0 or gap == 0.0 or (gap > 0) != (rate > 0):
+            continue  # never crossed, or already met (the stepping loop reports it)
+        if (cond.kind == "rises_to" and rate < 0) or (cond.kind == "falls_to" and rate > 0):
+            continue
+        ev = by_name.get(f"until_{cond.variable}")
+        if ev is not None and gap / rate <= MAX_STAGE_DURATION:  # else: the time bound first
+            ends.append((t + gap / rate, ev.name, ev.message))
+    return min(ends, key=lambda e: e[0]) if ends else None

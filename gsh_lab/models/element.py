@@ -553,18 +553,15 @@ class ElementSystem:
         ``sigma`` (3, n). States where the vectorised closed form does not decide (outside
         the physical domain, two admissible roots, a fallback to Newton's method) are
         evaluated one by one (:meth:`at`). Cached for the same states and times."""
-        cache = getattr(self, "_batch_cache", None)
-        tk = np.array(np.broadcast_to(np.asarray(t, dtype=float), (Y.shape[1],)))
-        if cache is not None and (cache[0] is Y or (cache[0].shape == Y.shape
-                                                    and np.array_equal(cache[0], Y))) \
-                and np.array_equal(cache[2], tk):  # (the goal may depend on t: pulls)
-            return cache[1]  # (the grid's events and the outputs on the same grid)
-        t = np.broadcast_to(np.asarray(t, dtype=float), (Y.shape[1],))
+        from gsh_lab.models.outputs import cached_batch, fill_one_by_one, store_batch
+
+        hit, tk = cached_batch(self, t, Y)
+        if hit is not None:
+            return hit  # (the grid's events and the outputs on the same grid)
+        t = tk
         n = Y.shape[1]
         if n <= SMALL_GRID:  # a few states: one by one is cheaper than numpy's overhead
-            out = self._batch_at_small(t, Y)
-            self._batch_cache = (np.array(Y, dtype=float), out, tk)
-            return out
+            return store_batch(self, Y, self._batch_at_small(t, Y), tk)
         funcs = self.kernel.rates_functions(self.Ta2, arrays=True) if hasattr(
             self.kernel, "rates_functions") else None
         if not self._fast_built:
@@ -610,14 +607,8 @@ class ElementSystem:
         if out is None:
             out = {"state": None, "v": np.zeros((3, n)), "ok": np.zeros(n, dtype=bool),
                    "det": np.ones(n), "sigma": np.zeros((3, n))}
-        for i in np.flatnonzero(~out["ok"]):  # one by one where the batch does not decide
-            st_i, v_i, ok_i, det_i, sig_i = self.at(float(t[i]), Y[:, i])
-            out["v"][:, i] = [float(a.real) for a in v_i]
-            out["det"][i] = det_i
-            out["sigma"][:, i] = sig_i
-            out.setdefault("scalar", []).append(i)
-        self._batch_cache = (np.array(Y, dtype=float), out, tk)
-        return out
+        fill_one_by_one(self, out, t, Y)  # where the batch does not decide
+        return store_batch(self, Y, out, tk)
 
     def _batch_at_small(self, t, Y):
         """:meth:`batch_at` for a few states: :meth:`at` and the generated state per state."""

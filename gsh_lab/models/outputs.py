@@ -134,3 +134,37 @@ def tensor_outputs(system, params, t, y, st, v, arrays: bool = False) -> dict:
         out = {name: np.array(np.broadcast_to(val, (n,)), dtype=float)
                for name, val in out.items()}
     return out
+
+
+# -------------------------------------------------- the elements' batch evaluations, shared
+
+
+def cached_batch(system, t, Y):
+    """``(out, tk)``: the element's last :meth:`batch_at` result if it was for the same
+    states ``Y`` and times (``out`` None otherwise), and the times as an array ``tk`` (n,)
+    to store with a new result (:func:`store_batch`). The times belong in the key: a held
+    stress's goal may depend on them (the drift correction's pull to a ramped target)."""
+    tk = np.array(np.broadcast_to(np.asarray(t, dtype=float), (Y.shape[1],)))
+    cache = getattr(system, "_batch_cache", None)
+    if cache is not None and (cache[0] is Y or (cache[0].shape == Y.shape
+                                                and np.array_equal(cache[0], Y))) \
+            and np.array_equal(cache[2], tk):
+        return cache[1], tk
+    return None, tk
+
+
+def store_batch(system, Y, out: dict, tk) -> dict:
+    """Keep ``out`` as the element's batch result for ``Y`` at the times ``tk``."""
+    system._batch_cache = (np.array(Y, dtype=float), out, tk)
+    return out
+
+
+def fill_one_by_one(system, out: dict, t, Y) -> None:
+    """Where the vectorised solve did not decide (``out["ok"]`` False), the element's own
+    :meth:`at` per state; their indices listed in ``out["scalar"]``."""
+    for i in np.flatnonzero(~out["ok"]):
+        _st, v_i, _ok, det_i, sig_i = system.at(float(t[i]), Y[:, i])
+        out["v"][:, i] = [float(a.real) for a in v_i]
+        out["det"][i] = float(np.real(det_i))
+        out["sigma"][:, i] = sig_i
+        out.setdefault("scalar", []).append(i)

@@ -682,14 +682,13 @@ class TensorElementSystem:
         """:meth:`at` over states ``Y`` (n_state, n), vectorised where the generated path
         applies (simple shear), one by one elsewhere: a dict with ``state``, ``v`` (6, n),
         ``det``, ``sigma`` (6, n) and ``scalar`` (the states done one by one)."""
-        cache = getattr(self, "_batch_cache", None)
-        tk = np.array(np.broadcast_to(np.asarray(t, dtype=float), (Y.shape[1],)))
-        if cache is not None and (cache[0] is Y or (cache[0].shape == Y.shape
-                                                    and np.array_equal(cache[0], Y))) \
-                and np.array_equal(cache[2], tk):  # (the goal may depend on t: pulls)
-            return cache[1]
+        from gsh_lab.models.outputs import cached_batch, fill_one_by_one, store_batch
+
+        hit, tk = cached_batch(self, t, Y)
+        if hit is not None:
+            return hit
         n = Y.shape[1]
-        t = np.broadcast_to(np.asarray(t, dtype=float), (n,))
+        t = tk
         if not self._fast_built:
             self._fast = self._build_fast()
         out = {"state": None, "v": np.zeros((6, n)), "det": np.ones(n),
@@ -728,14 +727,8 @@ class TensorElementSystem:
                 ok &= np.isfinite(v).all(axis=0) & np.isfinite(np.array(st)).all(axis=0)
             out = {"state": st, "v": np.array(v, dtype=float), "ok": ok,
                    "det": np.array(det, dtype=float), "sigma": np.array(st[:6])}
-        for i in np.flatnonzero(~out["ok"]):
-            _st, v_i, _ok, det_i, sig_i = self.at(float(t[i]), Y[:, i])
-            out["v"][:, i] = [float(a.real) for a in v_i]
-            out["det"][i] = float(np.real(det_i))
-            out["sigma"][:, i] = sig_i
-            out.setdefault("scalar", []).append(i)
-        self._batch_cache = (np.array(Y, dtype=float), out, tk)
-        return out
+        fill_one_by_one(self, out, t, Y)
+        return store_batch(self, Y, out, tk)
 
     def batch_residual(self, t, Y):
         n = Y.shape[1]
@@ -1004,15 +997,10 @@ def tensor_drives(stage, stress_now) -> list[Drive]:
 
 
 def planned_end(stage, system, y, t: float, events):
-    """``(t_end, until_event_name, message)`` if the stage's end is known in advance: its
-    duration, or an ``until`` crossing of time or of a strain-rate driven component (its
-    strain is linear in time: ``eps_xx``.. ``eps_zz``, ``eps_a``, ``eps_xy``, ``gamma_xy``),
-    whichever comes first; None otherwise (as :func:`gsh_lab.lab._planned_end`)."""
-    from gsh_lab.models.controls import MAX_STAGE_DURATION
+    """:func:`gsh_lab.models.controls.planned_end` with the strains of the strain-rate
+    driven components: ``eps_xx``.. ``eps_zz``, ``eps_a``, ``eps_xy``, ``gamma_xy``."""
+    from gsh_lab.models.controls import planned_end as _planned_end
 
-    ends = []
-    if stage.duration is not None:
-        ends.append((t + stage.duration, None, "reached the stage duration"))
     now = [0.0 - float(a) for a in y[:6]]  # compression-positive
     driven = {}
     for i, name in ((0, "eps_xx"), (1, "eps_yy"), (2, "eps_zz"), (5, "eps_xy")):
@@ -1023,25 +1011,7 @@ def planned_end(stage, system, y, t: float, events):
         driven["eps_a"] = driven["eps_zz"]
     if "eps_xy" in driven:
         driven["gamma_xy"] = (2.0 * driven["eps_xy"][0], 2.0 * driven["eps_xy"][1])
-    by_name = {ev.name: ev for ev in events}
-    for cond in stage.until:
-        if cond.kind == "stationary":
-            continue
-        if cond.variable == "time":
-            rate, at = 1.0, t
-        elif cond.variable in driven:
-            rate, at = driven[cond.variable]
-        else:
-            continue
-        gap = cond.value - at
-        if rate == 0.0 or gap == 0.0 or (gap > 0) != (rate > 0):
-            continue
-        if (cond.kind == "rises_to" and rate < 0) or (cond.kind == "falls_to" and rate > 0):
-            continue
-        ev = by_name.get(f"until_{cond.variable}")
-        if ev is not None and gap / rate <= MAX_STAGE_DURATION:
-            ends.append((t + gap / rate, ev.name, ev.message))
-    return min(ends, key=lambda e: e[0]) if ends else None
+    return _planned_end(stage, driven, t, events)
 
 
 class TensorElement:
