@@ -327,17 +327,22 @@ def stability_map(stiffness=None, methods=None, progress=print, tick=None):
                 else:
                     text = _stiff_triaxial_text(R_T0, method)
                 t0 = time.perf_counter()
-                solve = math.nan
+                solve = lam = math.nan
                 try:
                     _, result = _run(text)
                     ok, nfev, njev, steps, msg = _stats(result)
                     solve = _total(result, "wall_time")
+                    lam = max((st.stats.get("stiffness_lambda", math.nan)
+                               for s in result.samples for st in s.stages), default=math.nan)
                 except Exception as exc:  # a method blowing up is a data point here
                     ok, nfev, njev, steps, msg = False, 0, 0, 0, f"{type(exc).__name__}: {exc}"
                 wall = time.perf_counter() - t0
+                stopped = ("" if ok else "stiff" if "found the problem stiff" in msg
+                           else "step cap" if "step cap" in msg else "other")
                 rows.append({"scene": scene_name, "stiffness": rate, "method": method,
-                             "finished": ok, "wall": wall, "solve": solve, "nfev": nfev,
-                             "njev": njev, "steps": steps, "message": msg[:200]})
+                             "finished": ok, "stopped": stopped, "wall": wall, "solve": solve,
+                             "nfev": nfev, "njev": njev, "steps": steps,
+                             "lambda_measured": lam, "message": msg[:200]})
                 if tick:
                     tick()
                 if progress:
@@ -629,10 +634,13 @@ def plot_stability_map(rows: list[dict], png: Path) -> None:
             x = [r["stiffness"] for r in rs]
             y = [max(r["nfev"], 1) for r in rs]
             line, = ax.loglog(x, y, "o-", label=method)
-            bad = [(r["stiffness"], max(r["nfev"], 1)) for r in rs if not r["finished"]]
-            if bad:
-                ax.loglog(*zip(*bad), "x", color=line.get_color(), ms=12, mew=2)
-        ax.set(title=f"{scene} (x: did not finish within {STEP_CAP} steps)",
+            for why, marker in (("stiff", "x"), ("step cap", "+"), ("other", "*")):
+                bad = [(r["stiffness"], max(r["nfev"], 1)) for r in rs
+                       if not r["finished"] and r.get("stopped", "step cap") == why]
+                if bad:
+                    ax.loglog(*zip(*bad), marker, color=line.get_color(), ms=12, mew=2)
+        ax.set(title=f"{scene}\nx: stopped, found stiff (Hairer's test); "
+                     f"+: step cap ({STEP_CAP}); *: other failure",
                xlabel="T_g relaxation rate R_T T_g [1/s]", ylabel="nfev")
         ax.grid(True, which="both", alpha=0.3)
     axes[0, 0].legend()

@@ -220,6 +220,7 @@ def probe(scene, kernel, y0, space: str, d_axial: float, d_radial: float, rate: 
     integ = integrate_stage(system, np.array(y0, dtype=float), 0.0, duration, name,
                             scene.rtol, scene.atol, list(events),
                             max_steps=scene.protocol.solver.max_steps,
+                            stiffness_check=scene.protocol.solver.stiffness_check,
                             stop_message="probe completed",
                             residual_limit=max(1e-3, 10.0 * scene.rtol))
     y1 = integ.y_end

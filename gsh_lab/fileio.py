@@ -26,6 +26,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from gsh_lab.errors import InputError, WriteError
+from gsh_lab.interrupt import check as check_interrupt
 
 #: errors of a write that found no room: the computation is fine, the disk is not (exit 1)
 NO_ROOM = {errno.ENOSPC, errno.EFBIG, getattr(errno, "EDQUOT", errno.ENOSPC)}
@@ -126,6 +127,7 @@ def atomic_write(path: str | Path, data: str | bytes | Iterable[bytes],
             if fd >= 0:
                 os.close(fd)
                 fd = -1
+            check_interrupt()
             os.replace(tmp, path)
         except OSError as exc:
             raise write_error(path, exc) from None
@@ -175,6 +177,7 @@ def atomic_output(path: str | Path, write: Callable[[str], object]) -> Path:
     try:
         try:
             write(tmp)
+            check_interrupt()
             os.replace(tmp, path)
         except OSError as exc:
             raise write_error(path, exc) from None

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gsh_lab.interrupt import check as check_interrupt
 from gsh_lab.material.waves import add_wave_outputs
 from gsh_lab.models.axisymmetric import reduce_system
 from gsh_lab.models.base import Kernel
@@ -411,6 +412,7 @@ def run_stages(scene: Scene, plan: SamplePlan, element) -> SampleResult:
         scene.stages)
     current, before = levels[0].name, None
     for index, stage in enumerate(scene.stages):
+        check_interrupt()
         here = levels[index]
         level_stats = {"level": here.name, "level_reason": here.reason}
         if failed:
@@ -575,6 +577,7 @@ def _integrate(scene: Scene, stage: StageSpec, system, y, t: float, events: list
     planned = _planned_end(stage, system, y, t, events)
     output = (stage.output.points, stage.output.every, stage.output.log_from)
     kwargs = dict(max_steps=settings.max_steps, stop_message=end_msg,
+                  stiffness_check=settings.stiffness_check,
                   residual_limit=max(1e-3, 10.0 * scene.rtol), planned=planned, output=output)
     fast = (system.reduced(y) if hasattr(system, "reduced") else reduce_system(system, y)) \
         if settings.fast_path else None

@@ -515,6 +515,42 @@ def test_ctrl_c_is_130(tmp_path, after):
     assert "Aborted!" not in err and not (tmp_path / "o.h5").exists()
 
 
+class _DropsAnInterrupt:
+    """Garbage whose finaliser receives a SIGINT: Python prints the KeyboardInterrupt as
+    "Exception ignored in ..." and drops it (the failure CI saw: a run that exited 0)."""
+
+    def __del__(self):
+        signal.raise_signal(signal.SIGINT)
+        for _ in range(100):  # the handler runs here, inside the finaliser
+            pass
+
+
+def test_a_ctrl_c_the_interpreter_drops_still_stops_the_command(tmp_path, monkeypatch):
+    """A dropped Ctrl-C stops the run at the next stage or step, and no file is renamed into
+    place after it; the command line's handler records it (gsh_lab.interrupt)."""
+    from gsh_lab import interrupt
+    from gsh_lab.fileio import atomic_write
+    from gsh_lab.lab import run_scene
+    from gsh_lab.protocol.parse import load_protocol
+    from gsh_lab.scene.build import build_scene
+
+    monkeypatch.setattr(interrupt, "_pending", [False])
+    old = signal.signal(signal.SIGINT, interrupt._on_sigint)
+    try:
+        hooked = []
+        monkeypatch.setattr(sys, "unraisablehook", lambda u: hooked.append(u.exc_type))
+        _DropsAnInterrupt()  # collected at once: the interrupt lands in its __del__
+        assert hooked == [KeyboardInterrupt] and interrupt.pending()
+        scene = build_scene(load_protocol(ROOT / "protocols" / "drained_triaxial.yaml"))
+        with pytest.raises(KeyboardInterrupt):
+            run_scene(scene)
+        with pytest.raises(KeyboardInterrupt):
+            atomic_write(tmp_path / "out.txt", "complete")
+        assert list(tmp_path.iterdir()) == []
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def test_a_spacing_beyond_the_point_cap_is_said_not_silent():
     """An output spacing too fine for a stage whose end is not known in advance: the stage
     gives at most 100 000 points, and records that it did (its attribute output_note)."""

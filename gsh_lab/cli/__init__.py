@@ -93,6 +93,11 @@ class LazyGroup(click.Group):
         except (click.Abort, KeyboardInterrupt, EOFError):
             click.echo("interrupted", err=True)
             sys.exit(130)
+        from gsh_lab.interrupt import pending
+
+        if pending():  # a Ctrl-C the interpreter dropped (see gsh_lab.interrupt)
+            click.echo("interrupted", err=True)
+            sys.exit(130)
         sys.exit(rv if isinstance(rv, int) else 0)
 
     def format_commands(self, ctx, formatter):
@@ -122,6 +127,9 @@ def cli():
 
 
 def main():
+    from gsh_lab import interrupt
+
+    interrupt.install()
     try:
         cli(prog_name="gsh-lab")
     except KeyboardInterrupt:  # before click runs (the imports)

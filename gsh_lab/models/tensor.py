@@ -1083,6 +1083,7 @@ class TensorElement:
         integ = integrate_stage(
             system, y, t, t_bound, method, scene.rtol, scene.atol, events,
             max_steps=scene.protocol.solver.max_steps, stop_message=end_msg,
+            stiffness_check=scene.protocol.solver.stiffness_check,
             residual_limit=max(1e-3, 10.0 * scene.rtol), planned=planned,
             output=(stage.output.points, stage.output.every, stage.output.log_from),
         )

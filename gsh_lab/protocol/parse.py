@@ -110,7 +110,8 @@ def _solver(node, path="solver") -> SolverSpec:
     if node is None:
         return SolverSpec()
     node = _mapping(node, path)
-    keys = ("method", "rtol", "atol", "max_steps", "constraint_stabilization", "fast_path")
+    keys = ("method", "rtol", "atol", "max_steps", "constraint_stabilization", "fast_path",
+            "stiffness_check")
     _check_keys(node, keys, path)
     method = node.get("method", "auto")
     if not isinstance(method, str):
@@ -134,7 +135,11 @@ def _solver(node, path="solver") -> SolverSpec:
     fast_path = node.get("fast_path", True)
     if not isinstance(fast_path, bool):
         raise InputError(f"expected true or false, got {fast_path!r}", path=f"{path}.fast_path")
-    return SolverSpec(method, rtol, atol, max_steps, kappa, fast_path)
+    stiffness_check = node.get("stiffness_check", True)
+    if not isinstance(stiffness_check, bool):
+        raise InputError(f"expected true or false, got {stiffness_check!r}",
+                         path=f"{path}.stiffness_check")
+    return SolverSpec(method, rtol, atol, max_steps, kappa, fast_path, stiffness_check)
 
 
 def _stress_state(node, path: str, allow_zero: bool = False) -> tuple[float, float, float]:

@@ -33,6 +33,9 @@ class SolverSpec:
     max_steps: int = 200_000
     constraint_stabilization: float = 0.0  # kappa [1/s] of the mixed-control drift correction
     fast_path: bool = True  # use the axisymmetric closed-form path where it applies
+    #: stop an explicit method's stage when Hairer's test finds the problem stiff
+    #: (gsh_lab.solver.stiffness)
+    stiffness_check: bool = True
 
 
 @dataclass(frozen=True)

@@ -179,6 +179,8 @@ class Scene:
             "kernel floor is active); per stage in its 'jacobian' attribute"
             if METHODS[self.method].uses_jacobian else "not used",
             "fast_path": s.fast_path,
+            "stiffness_check": (s.stiffness_check if METHODS[self.method].stiffness_limit
+                                else "not used (an implicit or stiff method)"),
         }
 
 

@@ -10,7 +10,10 @@ stepping loop, so events, output sampling and partial results on failure work
 the same for every method.
 
 ``uses_jacobian`` says whether the method takes the analytic (complex-step)
-Jacobian; ``stiff`` whether it is meant for stiff problems.
+Jacobian; ``stiff`` whether it is meant for stiff problems; ``stiffness_limit``, for the
+explicit methods, the stability boundary of Hairer's stiffness test, which stops a stage
+that the method could only crawl through (:mod:`gsh_lab.solver.stiffness`; protocol
+option ``solver: {stiffness_check: false}``).
 
 Grid methods
 ------------
@@ -42,6 +45,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from gsh_lab.solver.stiffness import STABILITY_LIMITS
+
 
 @dataclass(frozen=True)
 class Method:
@@ -53,6 +58,9 @@ class Method:
     safety: float = 1.0  # integrator tolerance = safety * requested tolerance
     grid: bool = False  # integrates over an output grid in one call (see "Grid methods")
     fallback: str | None = None  # stepping method used where the grid method cannot be
+    #: h |lambda| of the stability boundary for the stiffness test (explicit methods;
+    #: :mod:`gsh_lab.solver.stiffness`), None: not tested
+    stiffness_limit: float | None = None
 
 
 def _scipy(name: str):
@@ -80,9 +88,9 @@ METHODS: dict[str, Method] = {
         Method("BDF", "scipy BDF, variable order 1-5, implicit", True, True, _scipy("BDF"),
                safety=0.03),
         Method("RK45", "scipy Dormand-Prince 5(4), explicit", False, False, _scipy("RK45"),
-               safety=0.2),
+               safety=0.2, stiffness_limit=STABILITY_LIMITS["RK45"]),
         Method("DOP853", "scipy Dormand-Prince 8(5,3), explicit", False, False,
-               _scipy("DOP853"), safety=0.1),
+               _scipy("DOP853"), safety=0.1, stiffness_limit=STABILITY_LIMITS["DOP853"]),
     ]
 }
 

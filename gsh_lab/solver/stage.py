@@ -27,7 +27,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gsh_lab.interrupt import check as check_interrupt
 from gsh_lab.solver.methods import get_method
+from gsh_lab.solver.stiffness import StiffnessDetector
 
 COMPLETED = "completed"  # reached its duration or an until condition
 STOPPED = "stopped"  # physics broke down (yield, density window, ...): reason given
@@ -230,6 +232,7 @@ def integrate_stage(
     stop_message: str | None = None,
     planned: tuple[float, str | None, str] | None = None,
     output: tuple | None = None,
+    stiffness_check: bool = True,
 ) -> StageIntegration:
     """Integrate ``system.rhs`` from ``t0`` to ``t_bound`` or the first event.
 
@@ -241,6 +244,9 @@ def integrate_stage(
     there, or None for a duration) and ``output = (points, every, log_from)`` the
     output specification: a grid method integrates over that output grid. Without
     ``planned`` a grid method runs on its fallback stepping method.
+
+    ``stiffness_check``: an explicit method's stage stops (failed, event ``stiff``) when
+    Hairer's test finds the problem stiff (:mod:`gsh_lab.solver.stiffness`).
     """
     m = get_method(method)
     if m.grid:
@@ -253,7 +259,7 @@ def integrate_stage(
         return _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps,
                                   residual_limit, planned, output or (None, None, None))
     integ = _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_steps,
-                                residual_limit, stop_message)
+                                residual_limit, stop_message, stiffness_check)
     integ.stats.setdefault("method_used", m.name)
     return integ
 
@@ -466,7 +472,7 @@ def _dense_maker(solver, late=None):
 
 
 def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_steps,
-                        residual_limit, stop_message) -> StageIntegration:
+                        residual_limit, stop_message, stiffness_check=True) -> StageIntegration:
     """Our stepping loop over a scipy ``OdeSolver`` (events on the dense output).
 
     The solver runs in the stage's own time ``tau = t - t0``: a stage that starts late in a
@@ -504,9 +510,12 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
     status, message, fired = COMPLETED, stop_message or "reached the end of the stage", None
     rates_ok = getattr(system, "rates_ok", lambda t, y: True)
     n_steps = tiny_steps = 0
+    stiff = (StiffnessDetector(m.stiffness_limit)
+             if stiffness_check and m.stiffness_limit and hasattr(solver, "K") else None)
     max_res = system.residual(t0, y0)
     y_end = y0.copy()
     while solver.status == "running":
+        check_interrupt()
         try:
             step_msg = solver.step()
         except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
@@ -581,6 +590,16 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
             fired = "stress_target_lost"
             break
         g_prev = g_new
+        estimate = stiff.after_step(solver) if stiff is not None else None
+        if estimate is not None:
+            h = solver.h_previous
+            status, fired = FAILED, "stiff"
+            message = (f"{m.name} found the problem stiff at t = {t0 + t_new:.6g} s: steps "
+                       f"of {h:.3g} s held at its stability limit (h|lambda| = "
+                       f"{estimate:.3g}, |lambda| ~ {estimate / h:.3g} /s) for "
+                       f"{stiff.needed} checks in a row, so it would crawl on; use odeint, "
+                       "LSODA or Radau (or solver: {stiffness_check: false} to go on)")
+            break
         if n_steps >= max_steps:
             status, message = (FAILED, f"step cap of {max_steps} steps reached at "
                                f"t = {t0 + t_new:.6g} s")
@@ -608,4 +627,6 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
         max_residual=float(max_res),
         stats=rate_solve_stats(system),
     )
+    if fired == "stiff":  # the dominant eigenvalue the stiffness test measured [1/s]
+        late[0].stats["stiffness_lambda"] = float(estimate / solver.h_previous)
     return late[0]
