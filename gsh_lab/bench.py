@@ -639,11 +639,12 @@ def plot_stability_map(rows: list[dict], png: Path) -> None:
                        if not r["finished"] and r.get("stopped", "step cap") == why]
                 if bad:
                     ax.loglog(*zip(*bad), marker, color=line.get_color(), ms=12, mew=2)
-        ax.set(title=f"{scene}\nx: stopped, found stiff (Hairer's test); "
-                     f"+: step cap ({STEP_CAP}); *: other failure",
+        ax.set(title=scene,
                xlabel="T_g relaxation rate R_T T_g [1/s]", ylabel="nfev")
         ax.grid(True, which="both", alpha=0.3)
     axes[0, 0].legend()
+    fig.suptitle("x: stopped, found stiff (Hairer's test); +: step cap "
+                 f"({STEP_CAP} steps); *: another failure")
     save_figure(fig, png, close=True, dpi=100)
 
 

@@ -36,6 +36,11 @@ def pending() -> bool:
     return _pending[0]
 
 
+def clear() -> None:
+    """Forget a recorded SIGINT (a forked worker: the interrupt was its parent's)."""
+    _pending[0] = False
+
+
 def check() -> None:
     """Raise ``KeyboardInterrupt`` if a SIGINT arrived (even one that was dropped)."""
     if _pending[0]:

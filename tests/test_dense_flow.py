@@ -333,3 +333,55 @@ def test_shipped_dense_flow_rheology_signature_3b17():
     mu = [st.data["sigma_s"][-1] / st.data["p"][-1] for st in result.samples[0].stages]
     assert np.all(np.diff(mu) > 0)
     assert result.samples[0].stages[-1].data["P_T"][-1] > 0.2 * result.samples[0].stages[-1].data["p"][-1]
+
+
+# -- the held total stress with a viscous stress: closed form, not Newton ----------------
+def test_held_total_stress_with_viscosity_is_solved_in_closed_form_as_newton_would(
+        monkeypatch):
+    """Constant-p triaxial at 1 /s on the dense-flow level (eta1 > 0): every rate solve of
+    the held-p stage takes the closed form with the scalar fixed point mu = d(eta1 T_g)/dt
+    (ElementSystem._closed_viscous), none Newton's method; at states along the path its
+    rates are Newton's to 1e-9 and hold the row W sdot + pull (W sigma_total - target) =
+    goal; the whole stage matches the Newton-solved one within a few tolerance units."""
+    from gsh_lab.lab import _drives
+
+    result = _heat_then_p_hold(1.0, 0.05)
+    st = result.samples[0].stages[1]
+    assert st.ok, st.message
+    assert st.stats["newton_fallbacks"] == 0 and st.stats["rate_solves_closed"] > 100
+    kernel = result.scene.level.kernel(result.samples[0].plan.x0)
+    assert kernel.viscous
+    d = st.data
+    for k in range(1, len(d["time"])):
+        y = [float(a) for a in np.concatenate([-np.diagonal(d["strain"][k]),
+                                               -np.diagonal(d["elastic_strain"][k]),
+                                               [d["T_g"][k]]])]
+        stress = [d["sigma_xx"][k], d["sigma_yy"][k], d["sigma_zz"][k]]
+        system = ElementSystem(kernel, _drives(st.spec, stress), 0.0)
+        v_guess = list(-np.diagonal(d["strain_rate"][k]))
+        c = kernel.prepare(y)
+        system._v_cache = v_guess
+        got = system._closed(0.0, y, c, False)
+        assert got is not None
+        v = got[0]
+        newton = ElementSystem(kernel, _drives(st.spec, stress), 0.0)
+        monkeypatch.setattr(newton, "_closed_viscous", lambda *a: None)
+        newton._v_cache = v_guess
+        v_n = newton.solve_rates(0.0, y, c)[0]
+        assert newton.newton_fallbacks == 1 and newton.converged
+        assert max(abs(a - b) for a, b in zip(v, v_n)) <= 1e-9 * max(abs(a) for a in v_n)
+        # the held row itself, with the viscous stress at the solved rates
+        _, sdot, _ = kernel.evaluate(c, v, False)
+        sv, _ = kernel.viscous_stress(c, v)
+        s = kernel.stress(c)
+        pull = kernel.constraint_rate(c)
+        scale = max(abs(a) for a in sdot) + pull * max(abs(a) for a in s)
+        for w, tgt, goal in zip(system.W, system.target(0.0, y), system._goal_rates):
+            row = (sum(w[a] * sdot[a] for a in range(3)) - goal
+                   + pull * (sum(w[a] * (s[a] + sv[a]) for a in range(3)) - tgt))
+            assert abs(row) <= 1e-10 * scale, (row, scale)
+    monkeypatch.setattr(ElementSystem, "_closed_viscous", lambda self, *a: None)
+    st_n = _heat_then_p_hold(1.0, 0.05).samples[0].stages[1]
+    assert st_n.stats["newton_fallbacks"] > 0
+    for var in ("q", "p", "density_ratio", "T_g"):
+        assert np.max(scaled_error(d[var], st_n.data[var], 1e-7, 0.0)) < 5, var

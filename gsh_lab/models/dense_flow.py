@@ -204,8 +204,8 @@ class DenseFlowKernel(RelaxationalKernel):
         """The generated functions of the level without a viscous stress: the dynamics
         ``dy/dt`` are the relaxational ones at any ``eta1`` (the viscous stress enters the
         stress only), the state stress includes ``P_T``; with ``eta1 > 0`` (:attr:`viscous`)
-        they serve stages without held stresses (the outputs add the viscous stress), held
-        stresses take Newton's method (see :meth:`rate_structure`)."""
+        they serve stages without held stresses (the outputs add the viscous stress); held
+        stresses take the kernel's path (:meth:`viscous_structure`)."""
         return f"dense_flow_a{int(self.alpha1_term)}_t{int(bool(self.Talpha))}"
 
     @property
@@ -216,10 +216,31 @@ class DenseFlowKernel(RelaxationalKernel):
     def rate_structure(self, c):
         """The relaxational structure where there is no viscous stress (``eta1 = 0``: the
         ``P_T`` terms are in ``cx``, ``cT``); with one, ``d(eta1 T_g)/dt`` times the viscous
-        direction makes ``sdot`` cubic in ``v``: None (Newton's method)."""
+        direction makes ``sdot`` cubic in ``v``: None (:meth:`viscous_structure` then)."""
         if self.eta10 != 0.0:
             return None
         return super().rate_structure(c)
+
+    def viscous_structure(self, c):
+        """The structure of a held *total* stress where there is a viscous stress
+        (``eta1 > 0``; None without one, where :meth:`rate_structure` applies):
+
+            sdot(v)    = s0 + L v + N theta + (P v) G(v),   sigma_v(v) = eta1 T_g P v,
+            G(v)       = d(eta1 T_g)/dt = G0 + G1 v_ll + G2 theta,
+
+        with ``s0, L, N`` the relaxational structure (``P_T`` in it), ``P_ij = -(delta_ij +
+        zeta1/eta1 - 1/3)`` (so ``sigma_v = eta1 T_g P v`` is [2c-2, 2c-2a]), ``G0 = eta1
+        Tdot0``, ``G1 = -x T_g d eta1/dx`` (``dx/dt = -x v_ll``) and ``G2 = eta1 R_T f^2``
+        ([Tg2]: ``dT_g/dt = Tdot0 + R_T f^2 theta``). At a given scalar ``mu = G(v)`` the
+        held rows are the relaxational structure with ``L + mu P``: the rates in closed
+        form, and ``mu`` a scalar fixed point (:meth:`ElementSystem._closed`).
+
+        Returns ``(s0, L, N, G0, G1, G2, eta1 T_g)``."""
+        if self.eta10 == 0.0:
+            return None
+        s0, L, N = super().rate_structure(c)
+        x, T, eta1, deta1, Tdot0, RrF = c[0], c[21], c[23], c[24], c[19], c[20]
+        return s0, L, N, eta1 * Tdot0, -deta1 * T * x, eta1 * RrF, eta1 * T
 
     def generated_constants(self, Ta2):
         return {**super().generated_constants(Ta2), **self._p, "eta10": self.eta10,

@@ -8,10 +8,11 @@ stress-controlled components are solved inside the right-hand side so that
     d sigma_i/dt = target_rate_i  [+ kappa (target_i(t) - sigma_i)]   for every stress-controlled i,
 
 in closed form where the level's stress rate has the structure
-``s0 + L v + N phi(v)`` (:mod:`gsh_lab.models.rates`: every level but the
-dense-flow level with a viscous stress), by Newton's method on the level's
-analytic ``d sigma/dt`` and ``d(d sigma/dt)/dv`` otherwise and as the checked
-fallback (counted per stage: ``rate_solves_closed``, ``newton_fallbacks``).
+``s0 + L v + N phi(v)`` (:mod:`gsh_lab.models.rates`: every level; the dense-flow
+level with a viscous stress has it at a given scalar ``mu = d(eta1 T_g)/dt``, found
+by secant steps, :meth:`ElementSystem._closed_viscous`), by Newton's method on the
+level's analytic ``d sigma/dt`` and ``d(d sigma/dt)/dv`` as the checked fallback
+(counted per stage: ``rate_solves_closed``, ``newton_fallbacks``).
 ``kappa`` [1/s] is an optional drift correction, 0 by default: with it off the
 constraint residual measures the integration error alone.
 
@@ -74,6 +75,8 @@ STRESS = "stress"
 SPRING = "spring"
 
 _NEWTON_MAXITER = 40
+#: secant steps of the viscous dense-flow solve (:meth:`ElementSystem._closed_viscous`)
+_VISCOUS_MAXITER = 12
 _COMPLEX_STEP = 1e-30
 
 
@@ -243,6 +246,7 @@ class ElementSystem:
         self._state_last = None  # (y, state(y), y object) of the last state_at
         self.fast_calls = 0  # right-hand sides on the generated path
         self._last_closed = False  # was the last rate solve the closed-form one?
+        self._viscous_closure = None  # the closed-form solve of _closed_viscous, when built
         self.closed_solves = 0  # rate solves in closed form
         self.newton_fallbacks = 0  # ... by Newton's method (no structure, or no root)
         self.newton_failures = 0
@@ -393,7 +397,8 @@ class ElementSystem:
         k = self.kernel
         st = k.rate_structure(c)
         if st is None:
-            return None
+            vst = getattr(k, "viscous_structure", None)
+            return self._closed_viscous(t, y, c, need_J, vst(c)) if vst is not None else None
         pull = k.constraint_rate(c) + self.kappa  # a held total stress pulled to its target
         if pull:
             sigma = k.stress(c)
@@ -406,6 +411,84 @@ class ElementSystem:
             return None
         self.closed_solves += 1
         self.converged = self._last_closed = True
+        ydot, sdot, J = k.evaluate(c, v, need_J)
+        return v, ydot, sdot, J
+
+    def _closed_viscous(self, t, y, c, need_J, vst):
+        """:meth:`_closed` for a held total stress with a viscous stress (dense flow,
+        ``eta1 > 0``; :meth:`DenseFlowKernel.viscous_structure`): at a given scalar ``mu =
+        d(eta1 T_g)/dt`` the held rows are linear in ``v`` up to ``theta`` -- the closed-form
+        solve with ``L + (mu + pull eta1 T_g) P`` -- and ``mu = G0 + G1 v_ll + G2 theta`` of
+        the rates it gives is a scalar fixed point, found by secant steps from the last
+        solve's ``mu``. None (Newton's method decides) where a solve has no admissible
+        root or the iteration does not settle in :data:`_VISCOUS_MAXITER` steps. The
+        control determinant is then that of ``d sdot/d v`` (``_last_closed`` False), as
+        after Newton's method."""
+        if vst is None:
+            return None
+        k, solver = self.kernel, self._solver
+        s0, L, N, G0, G1, G2, eta1T = vst
+        closure = self._viscous_closure
+        if closure is None:
+            from gsh_lab.models.rates import principal_closure
+
+            closure = self._viscous_closure = principal_closure(
+                solver, self._goal_rates, self.target, self.kappa, float(k.pull))
+        lamT = c[5]
+        pull = k.constraint_rate(c) + self.kappa
+        sig = k.stress(c) if pull else (0.0, 0.0, 0.0)
+        zP = k.z - 1.0 / 3.0
+        base = pull * eta1T
+        (l11, l12, l13), (l21, l22, l23), (l31, l32, l33) = L
+        size = max(abs(a) for row in L for a in row) + abs(base)
+
+        real = not isinstance(c[0], complex)  # (the complex-step Jacobian: the general solve)
+        if not real:
+            held = [w[0] * sig[0] + w[1] * sig[1] + w[2] * sig[2] for w in self.W]
+            goal = (solver.goal(self._goal_rates, pull, self.target(t, y), held) if pull
+                    else self._goal_rates)
+
+        def rates_at(mu):
+            m = base + mu  # sdot + pull sigma_v = ... + (L + m P) v, P = -(delta + z - 1/3)
+            d, o = m * (1.0 + zP), m * zP
+            Lm = (l11 - d, l12 - o, l13 - o, l21 - o, l22 - d, l23 - o, l31 - o, l32 - o, l33 - d)
+            if real:
+                got = closure(t, y, *s0, *Lm, *N, *sig, lamT)
+                if got is None:
+                    return None, None
+                v, phi = got[:3], got[3]
+            else:
+                v = solver.solve(s0, (Lm[:3], Lm[3:6], Lm[6:]), N, goal)
+                if v is None:
+                    return None, None
+                phi = solver.phi
+            return v, G0 + G1 * (v[0] + v[1] + v[2]) + G2 * phi - mu
+
+        v0 = self._v_cache
+        ell0 = v0[0] + v0[1] + v0[2]
+        w0 = [a - ell0 / 3.0 for a in v0]
+        mu0 = G0 + G1 * ell0 + G2 * (w0[0] ** 2 + w0[1] ** 2 + w0[2] ** 2 + k.z * ell0 ** 2)
+        v, h0 = rates_at(mu0)
+        if v is None:
+            return None
+        mu1 = mu0 + h0  # a fixed-point step, then secant steps on h(mu) = G(v(mu)) - mu
+        for _ in range(_VISCOUS_MAXITER):
+            v1, h1 = rates_at(mu1)
+            if v1 is None:
+                return None
+            step = max(abs(v1[j] - v[j]) for j in range(3))
+            vmax = max(abs(a) for a in v1)
+            v = v1
+            if (step <= 1e-13 * vmax or vmax == 0.0) and abs(h1) <= 1e-12 * (size + abs(mu1)):
+                break
+            if h1 == h0:
+                return None
+            mu0, mu1, h0 = mu1, mu1 - h1 * (mu1 - mu0) / (h1 - h0), h1
+        else:
+            return None
+        self.closed_solves += 1
+        self.converged = True
+        self._last_closed = False  # the determinant: of d sdot/d v, as after Newton's method
         ydot, sdot, J = k.evaluate(c, v, need_J)
         return v, ydot, sdot, J
 

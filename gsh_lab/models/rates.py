@@ -48,9 +48,16 @@ this is solved in closed form (:meth:`RateSolver.solve`): with
   like ``1/Q(c)``: a far-away, spurious solution).
 
 The dense-flow level with a viscous stress (``eta1 > 0``: ``d(eta1 T_g)/dt`` times the
-viscous direction adds terms cubic in ``v``) has no such structure: it keeps Newton's
-method (:class:`~gsh_lab.models.element.ElementSystem`), as does any state outside the
-structured equations' domain; those solves are counted per stage (``newton_fallbacks``).
+viscous direction adds terms cubic in ``v``) has the structure at a given scalar ``mu =
+d(eta1 T_g)/dt = G0 + G1 v_ll + G2 theta``, with ``L + mu P`` for ``L``
+(:meth:`~gsh_lab.models.dense_flow.DenseFlowKernel.viscous_structure`): the principal-axes
+element solves it so and finds ``mu`` by secant steps
+(:meth:`~gsh_lab.models.element.ElementSystem._closed_viscous`, on the kernel's path: the
+generated right-hand sides leave the viscous stress out). Newton's method
+(:class:`~gsh_lab.models.element.ElementSystem`) remains the checked fallback there and
+wherever a state lies outside the structured equations' domain; those solves are counted
+per stage (``newton_fallbacks``). The tensor element's dense-flow stages with a viscous
+stress and held stresses still take Newton's method.
 
 The control determinant ``det(d(W sdot - K_sel v)/d xi)`` (a peak: the targets can no
 longer be held) comes with the solve, by the matrix determinant lemma
@@ -141,6 +148,9 @@ class RateSolver:
         self.kind, self.z = kind, float(z)
         self.mult = list(mult or (1.0,) * n)
         self.diag = list(diag or (1.0,) * n)
+        #: principal axes (3 components, unit multiplicities, all on the diagonal): the
+        #: helpers below take their written-out forms
+        self._p3 = n == 3 and self.mult == [1.0] * 3 and self.diag == [1.0] * 3
         # row n of W is the unit vector of the component S[n], and A selects the S columns:
         # the common case (held stresses of components of their own), indexed directly
         unit = [[1.0 if k == i else 0.0 for k in range(n)] for i in self.S]
@@ -253,20 +263,33 @@ class RateSolver:
         """Each row's ``W sdot - K v_i - g`` at ``v`` (with ``phi(v)``)."""
         n = self.n
         phi = self._phi_of(v)
-        sd = [s0[i] + N[i] * phi + sum(L[i][j] * v[j] for j in range(n)) for i in range(n)]
-        res = [sum(w[a] * sd[a] for a in range(n)) - g_ for w, g_ in zip(self.W, g)]
+        if self._p3:  # (written out: the principal axes)
+            v1, v2, v3 = v
+            sd = [s0[i] + N[i] * phi + (L[i][0] * v1 + L[i][1] * v2 + L[i][2] * v3)
+                  for i in range(3)]
+            res = [(w[0] * sd[0] + w[1] * sd[1] + w[2] * sd[2]) - g_
+                   for w, g_ in zip(self.W, g)]
+        else:
+            sd = [s0[i] + N[i] * phi + sum(L[i][j] * v[j] for j in range(n)) for i in range(n)]
+            res = [sum(w[a] * sd[a] for a in range(n)) - g_ for w, g_ in zip(self.W, g)]
         for r, i, K in self.springs:
             res[r] -= K * v[i]
         return res
 
     def _phi_of(self, v):
         dv, tv = self._dev(v)
-        q = sum(self.mult[j] * dv[j] * dv[j] for j in range(self.n))
+        if self._p3:
+            q = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]
+        else:
+            q = sum(self.mult[j] * dv[j] * dv[j] for j in range(self.n))
         if self.kind == V_S:
             return q**0.5 if q.real > 0.0 else 0.0 * q
         return q + self.z * tv * tv
 
     def _dev(self, x):
+        if self._p3:  # (the principal axes: every component on the diagonal)
+            t = (x[0] + x[1] + x[2]) / 3.0
+            return [x[0] - t, x[1] - t, x[2] - t], 3.0 * t
         t = sum(x[j] * self.diag[j] for j in range(self.n)) / 3.0
         return [x[j] - t * self.diag[j] for j in range(self.n)], 3.0 * t
 
@@ -305,9 +328,14 @@ class RateSolver:
         z = self.z
         da, ta = self._dev(a)
         dc, tc = self._dev(c)
-        Qa = sum(mult[j] * da[j] * da[j] for j in range(self.n)) + z * ta * ta
-        Qc = sum(mult[j] * dc[j] * dc[j] for j in range(self.n)) + z * tc * tc
-        B = sum(mult[j] * da[j] * dc[j] for j in range(self.n)) + z * ta * tc
+        if self._p3:
+            Qa = da[0] * da[0] + da[1] * da[1] + da[2] * da[2] + z * ta * ta
+            Qc = dc[0] * dc[0] + dc[1] * dc[1] + dc[2] * dc[2] + z * tc * tc
+            B = da[0] * dc[0] + da[1] * dc[1] + da[2] * dc[2] + z * ta * tc
+        else:
+            Qa = sum(mult[j] * da[j] * da[j] for j in range(self.n)) + z * ta * ta
+            Qc = sum(mult[j] * dc[j] * dc[j] for j in range(self.n)) + z * tc * tc
+            B = sum(mult[j] * da[j] * dc[j] for j in range(self.n)) + z * ta * tc
         h = 1.0 + 2.0 * B
         disc = h * h - 4.0 * Qc * Qa
         if h.real <= 0.0 or disc.real < 0.0:
@@ -319,12 +347,17 @@ class RateSolver:
         = 2 mult v* + 2 z v_ll diag``)."""
         dv, tv = self._dev(v)
         mult = self.mult
+        if self._p3:
+            dot = dv[0] * c[0] + dv[1] * c[1] + dv[2] * c[2]
+        else:
+            dot = sum(mult[j] * dv[j] * c[j] for j in range(self.n))
         if self.kind == V_S:
             if phi.real <= 0.0:
                 return 0.0
-            return sum(mult[j] * dv[j] * c[j] for j in range(self.n)) / phi
-        return 2.0 * (sum(mult[j] * dv[j] * c[j] for j in range(self.n))
-                      + self.z * tv * sum(self.diag[j] * c[j] for j in range(self.n)))
+            return dot / phi
+        trace_c = (c[0] + c[1] + c[2]) if self._p3 else sum(
+            self.diag[j] * c[j] for j in range(self.n))
+        return 2.0 * (dot + self.z * tv * trace_c)
 
     # -- many states -------------------------------------------------------------------
     def solve_batch(self, s0, L, N, g):

@@ -24,7 +24,8 @@ sample's initial state; SI units (Pa, s).
 /solver                   attrs: method, method_reason, rtol, atol (accuracy asked
                                  of the outputs), tolerance_safety, integrator_rtol,
                                  integrator_atol, max_steps, constraint_stabilization,
-                                 jacobian
+                                 jacobian, fast_path, stiffness_check (explicit
+                                 methods; docs/protocol.md)
 /comparison               (only with --compare-levels) attrs: lean_level, rich_level,
                                  wall_ratio, nfev_ratio, note, differences (JSON:
                                  sample, stage, variable, max_abs, max_rel), stages
@@ -61,7 +62,8 @@ sample's initial state; SI units (Pa, s).
            that ran the stage, and why if it was a fallback), jacobian (its kind),
            jacobian_exact and jacobian_fallbacks (Jacobians by the implicit function
            theorem, and by complex step; not on the fast path), grid_nfev (only
-           after a grid method's fallback), jammed_at [s] and
+           after a grid method's fallback), stiffness_lambda [1/s] (only on a stage
+           an explicit method found stiff: the |lambda| it measured), jammed_at [s] and
            eps_s_at_jamming (only on stages that start unjammed; NaN if the
            sample did not jam in the stage), level and level_reason (the stage's
            model level and why), level_transfer (how the state crossed to it from

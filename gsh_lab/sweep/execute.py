@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gsh_lab import __version__
+from gsh_lab import __version__, interrupt
 from gsh_lab.errors import InputError, one_line
 from gsh_lab.fileio import Locked, atomic_write, check_writable, hdf5_image, lock_folder
 from gsh_lab.result.sweepfile import SWEEP_FORMAT, SWEEP_FORMAT_VERSION, numeric_dtype
@@ -169,6 +169,7 @@ def init_worker(plan: SweepPlan, journal: str, parent: int, lock_fd: int) -> Non
     os.close(lock_fd) if lock_fd >= 0 else None
     _WORKER.update(plan=plan, journal=journal)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    interrupt.clear()  # a Ctrl-C the parent recorded before the fork is the parent's
 
 
 def _in_worker(indices: list[int]):
