@@ -49,9 +49,8 @@ from gsh_lab.solver.methods import METHODS
 
 RTOLS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 STEP_CAP = 20_000
-#: the step cap of ``--quick``: the explicit methods on the stiff scenes stop at it (the same
-#: "did not finish" points as at STEP_CAP, reached a tenth of the way: they are most of the
-#: quick run's time otherwise)
+#: the step cap of ``--quick`` (the explicit methods on the stiff scenes stop at it, or where
+#: the stiffness test finds they would need more)
 QUICK_STEP_CAP = 2_000
 
 
@@ -332,8 +331,9 @@ def stability_map(stiffness=None, methods=None, progress=print, tick=None):
                     _, result = _run(text)
                     ok, nfev, njev, steps, msg = _stats(result)
                     solve = _total(result, "wall_time")
-                    lam = max((st.stats.get("stiffness_lambda", math.nan)
-                               for s in result.samples for st in s.stages), default=math.nan)
+                    lams = [st.stats["stiffness_lambda"] for s in result.samples
+                            for st in s.stages if "stiffness_lambda" in st.stats]
+                    lam = max(lams) if lams else math.nan
                 except Exception as exc:  # a method blowing up is a data point here
                     ok, nfev, njev, steps, msg = False, 0, 0, 0, f"{type(exc).__name__}: {exc}"
                 wall = time.perf_counter() - t0
@@ -654,8 +654,8 @@ def run_bench(out_dir: Path, quick: bool = False, progress=print) -> dict:
     ``quick``: three tolerances (1e-3, 1e-6, 1e-9) and one repeat in the work-precision
     data, three stiffnesses (1e2, 1e4, 1e6 /s) in the stability map, Radau on creep only
     in the Jacobian study, two scenes (drained_triaxial, creep) in the model-level chart,
-    and a step cap of :data:`QUICK_STEP_CAP` (the explicit methods on the stiff scenes,
-    which cannot finish, give up sooner): about a tenth of the full run. Every line of
+    and a step cap of :data:`QUICK_STEP_CAP` (the explicit methods on the stiff scenes
+    give up sooner): a fraction of the full run. Every line of
     ``progress`` starts with how many
     of the points are done, of how many, and an estimate of the time left
     (:class:`gsh_lab.progress.Countdown`).

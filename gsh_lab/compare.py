@@ -52,14 +52,18 @@ class LevelComparison:
         lines = [
             f"{head}: cost x{self.wall_ratio:.2f} wall time, x{self.nfev_ratio:.2f} nfev",
             f"  {'sample':<10s} {'stage':<16s} {'variable':<11s} {'max |diff|':>12s} "
-            f"{'relative':>10s}",
+            f"{'unit':<6s} {'relative':>10s}",
         ]
         if per_stage:
             lines.insert(1, "  per stage: " + ", ".join(f"{st} {a} -> {b}"
                                                           for st, a, b in self.stage_levels))
+        from gsh_lab.observables import VARIABLES
+
         for (sample, stage, var), (absd, reld) in self.differences.items():
             rel = f"{reld:10.2e}" if reld == reld else f"{'-':>10s}"  # '-': the lean value is 0
-            lines.append(f"  {sample:<10s} {stage:<16s} {var:<11s} {absd:12.4g} {rel}")
+            unit = VARIABLES[var][1] if var in VARIABLES else ""
+            lines.append(f"  {sample:<10s} {stage:<16s} {var:<11s} {absd:12.4g} "
+                         f"{unit:<6s} {rel}")
         if self.note:
             lines.append(self.note)
         return "\n".join(lines)

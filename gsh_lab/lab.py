@@ -55,10 +55,12 @@ from gsh_lab.observables import VARIABLES
 from gsh_lab.protocol.schema import Condition, StageSpec
 from gsh_lab.scene.build import (
     DENSE_FLOW_FRACTION,
+    HYPOPLASTIC_REASON,
     TRANSFER_ALPHA_TOLERANCE,
     SamplePlan,
     Scene,
     StageLevel,
+    unsaturated,
 )
 from gsh_lab.solver.methods import METHODS
 from gsh_lab.solver.stage import (
@@ -414,6 +416,8 @@ def run_stages(scene: Scene, plan: SamplePlan, element) -> SampleResult:
     for index, stage in enumerate(scene.stages):
         check_interrupt()
         here = levels[index]
+        if here.at_start and not failed:
+            here = _level_at_start(here, current, y, params)
         level_stats = {"level": here.name, "level_reason": here.reason}
         if failed:
             results.append(StageResult(stage, index, SKIPPED,
@@ -689,6 +693,26 @@ def _collect(system, params, t_out, y_out, fast=None) -> dict[str, np.ndarray]:
     data["strain_rate"] = diagonal_tensors([r["_v"] for r in rows])
     assert data["strain"].shape == (n, 3, 3)
     return data
+
+
+def _level_at_start(planned: StageLevel, current: str, y, params) -> StageLevel:
+    """The level of a rule-chosen stage that starts after a stage with ``T_g`` dynamics
+    (:attr:`StageLevel.at_start`), on the ``T_g`` it actually starts with: hypoplastic where
+    alpha is saturated within the level-change tolerance, else relaxational (the level the
+    stage before ran, if richer). ``gsh_lab.scene.build``'s docstring, "Level changes"."""
+    T = float(y[6]) if current != "hypoplastic" and len(y) > 6 else math.inf
+    if unsaturated(T, params):
+        name = current if current != "hypoplastic" else "relaxational"
+        why = "not saturated: it re-saturates in the stage"
+    else:
+        name, why = "hypoplastic", "saturated"
+    if name == "hypoplastic":
+        reason = HYPOPLASTIC_REASON
+    else:
+        reason = planned.reason if planned.name == name else (
+            "T_g dynamics needed: alpha is not saturated at the stage start")
+    return StageLevel(name, f"{reason} (decided at the stage start: T_g = {T:.3g} there, "
+                      f"alpha {why}; the rule predicted {planned.name})", False, True)
 
 
 def run_scene(scene: Scene, progress=None) -> RunResult:

@@ -108,3 +108,30 @@ def test_python_dash_m_works(tmp_path):
     res = subprocess.run([sys.executable, "-m", "gsh_lab", "--version"], capture_output=True,
                          text=True, check=True)
     assert "gsh-lab" in res.stdout
+
+
+def test_run_warns_of_an_until_condition_met_at_the_stage_start(tmp_path):
+    """A one-word slip (falls_to on a compression stage): the stage completes at once with
+    no data; run says so on stderr (the exit code stays 0: a condition already met is a
+    legitimate end, e.g. an unload to a q the sample is already below)."""
+    text = SHIPPED.replace("rises_to: 25 %", "falls_to: 25 %")
+    assert text != SHIPPED
+    res = _run(_write(tmp_path, text), "-o", tmp_path / "o.h5")
+    assert res.exit_code == 0, res.output
+    assert "dense / shear: its until condition held at the stage start" in res.stderr
+    assert "check rises_to / falls_to" in res.stderr
+    res = _run("drained_triaxial", "-o", tmp_path / "ok.h5")
+    assert "until condition held at the stage start" not in res.stderr
+
+
+def test_run_prints_the_predictions_validate_prints(tmp_path):
+    """A hold after which T_g has decayed: run warns as validate does (stage and fix)."""
+    text = SHIPPED.replace("stages:", """stages:
+  - name: hold
+    control: {axial: {stress: hold}, radial: {stress: hold}}
+    duration: 1 s""", 1)
+    res = CliRunner().invoke(cli, ["validate", str(_write(tmp_path, text))])
+    said = [ln for ln in res.stderr.splitlines() if ln.startswith("warning: ")]
+    assert said and "stages[0] (hold) starts with T_g = 0 and has no T_a" in said[0]
+    res = _run(_write(tmp_path, text), "-o", tmp_path / "o.h5")
+    assert all(ln in res.stderr for ln in said)

@@ -551,6 +551,55 @@ def test_a_ctrl_c_the_interpreter_drops_still_stops_the_command(tmp_path, monkey
         signal.signal(signal.SIGINT, old)
 
 
+def test_a_dropped_ctrl_c_stops_the_stepping_loop_at_its_next_step(monkeypatch):
+    """Recorded in the middle of a stage (its 50th right-hand side): the stepping loop stops
+    at its next step -- a few right-hand sides later, not at the end of the stage."""
+    from gsh_lab import interrupt
+    from gsh_lab.lab import run_scene
+    from gsh_lab.models.element import ElementSystem
+    from gsh_lab.protocol.parse import load_protocol
+    from gsh_lab.scene.build import build_scene
+
+    monkeypatch.setattr(interrupt, "_pending", [False])
+    calls = []
+    real = ElementSystem.rhs
+
+    def counting(self, t, y, fast=True):
+        calls.append(t)
+        if len(calls) == 50:
+            interrupt._pending[0] = True
+        return real(self, t, y, fast)
+
+    monkeypatch.setattr(ElementSystem, "rhs", counting)
+    scene = build_scene(load_protocol("creep"), method="LSODA")  # the stepping loop
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(scene)
+    assert 50 <= len(calls) < 70, len(calls)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_dropped_ctrl_c_stops_a_sweep_at_its_next_answer(tmp_path, monkeypatch, workers):
+    """A Ctrl-C recorded (and dropped) while a sweep runs stops the parent at the next answer
+    of its workers, not after every run: KeyboardInterrupt, the finished runs journaled, no
+    output file (a 2-worker sweep had run all 6 runs first)."""
+    from gsh_lab import interrupt
+
+    monkeypatch.setattr(interrupt, "_pending", [False])
+    spec = load_sweep(_sweep_file(tmp_path, n=3))
+    out = tmp_path / "s.h5"
+    done = []
+
+    def progress(n, total, failed):
+        done.append(n)
+        if n >= 1:
+            interrupt._pending[0] = True  # as the handler does, its exception dropped
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(spec, out, workers=workers, chunk_size=1, progress=progress)
+    assert not out.exists() and max(done) < spec.n_runs, done
+    assert journal_dir(out).exists()
+
+
 def test_a_spacing_beyond_the_point_cap_is_said_not_silent():
     """An output spacing too fine for a stage whose end is not known in advance: the stage
     gives at most 100 000 points, and records that it did (its attribute output_note)."""
@@ -562,3 +611,15 @@ def test_a_spacing_beyond_the_point_cap_is_said_not_silent():
     (stage,) = run_scene(build_scene(parse_protocol_text(text, "t.yaml"))).samples[0].stages
     assert len(stage.data["time"]) == 100_001
     assert stage.stats["output_note"].startswith("output every 1e-07 s asked, every 0.001 s")
+
+
+def test_a_command_that_exits_after_a_dropped_ctrl_c_exits_130(monkeypatch):
+    """A command ending with its own exit code (here validate's 2 on a missing file) after a
+    Ctrl-C the interpreter dropped exits 130 and says 'interrupted'."""
+    from gsh_lab import interrupt
+
+    monkeypatch.setattr(interrupt, "_pending", [True])
+    res = CliRunner().invoke(cli, ["validate", "does/not/exist.yaml"])
+    assert res.exit_code == 130 and "interrupted" in res.stderr
+    monkeypatch.setattr(interrupt, "_pending", [False])
+    assert CliRunner().invoke(cli, ["validate", "does/not/exist.yaml"]).exit_code == 2

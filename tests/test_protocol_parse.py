@@ -97,3 +97,14 @@ def test_shipped_protocol_by_name_and_by_path():
 def test_missing_file():
     with pytest.raises(InputError, match="no such file, and not a shipped protocol"):
         load_protocol("does/not/exist.yaml")
+
+
+def test_a_missing_file_names_the_shipped_protocol_first():
+    """The error line is capped at 300 characters: the likely shipped name comes first (a
+    typo, or a shipped file's path given outside the repository), not a list cut short."""
+    for given in ("elsewhere/protocols/drained_triaxial.yaml", "drained_triaxal"):
+        with pytest.raises(InputError, match="did you mean the shipped protocol "
+                                             "'drained_triaxial'"):
+            load_protocol(given)
+    with pytest.raises(InputError, match="'gsh-lab protocols list' shows the shipped ones"):
+        load_protocol("does/not/exist.yaml")

@@ -136,10 +136,17 @@ def test_a_change_beyond_the_tolerance_is_refused_and_predicted():
     auto = build_scene(_protocol(LOAD + HOLD % "1e4 s" + RELOAD % ""))
     assert _levels(auto) == ["hypoplastic", "relaxational", "relaxational"]
     assert "alpha is not saturated at its start" in auto.stage_levels[2].reason
-    assert any("stages[2] (reload) will likely stop at its first step" in w and "Fix:" in w
+    assert auto.stage_levels[2].at_start and not auto.stage_levels[1].at_start
+    assert any("stages[2] (reload) may stop at its first step" in w and "Fix, to be sure:" in w
                for w in predicted_problems(auto)), predicted_problems(auto)
+    # the run decides on the T_g it has: not saturated here, so relaxational (and it stops)
+    reload = run_scene(auto).samples[0].stages[2]
+    assert reload.stats["level"] == "relaxational"
+    assert "decided at the stage start" in reload.stats["level_reason"]
+    assert "alpha not saturated" in reload.stats["level_reason"]
     forced = build_scene(_protocol(LOAD + HOLD % "1e4 s" + RELOAD % "\n  level: hypoplastic"))
-    assert any("the level change will be refused" in w for w in predicted_problems(forced))
+    assert not forced.stage_levels[2].at_start
+    assert any("the level change is then refused" in w for w in predicted_problems(forced))
     result = run_scene(forced)
     reload = result.samples[0].stages[2]
     assert reload.status == "stopped" and reload.event == "level_change_refused"
@@ -152,6 +159,51 @@ def test_a_change_beyond_the_tolerance_is_refused_and_predicted():
                                                          / (forced.params["T_alpha"] + T),
                                                          rel=1e-6)
     assert reload.stats["alpha_change"] > TRANSFER_ALPHA_TOLERANCE * ab
+
+
+def test_a_level_the_rule_predicted_from_a_too_low_T_g_is_decided_at_the_stage_start():
+    """Set I's own illustrative values (T_alpha = 1e-10): a 1 h creep hold after loading,
+    then a reload under the held radial stress. The prediction of T_g after the hold is the
+    fastest decay (2.3e-10, alpha unsaturated: relaxational), but the creeping sample keeps
+    T_g at 1.3e-8 (alpha saturated within the tolerance): decided at its start, the reload
+    runs hypoplastic to the end. On the prediction alone it ran relaxational and stopped at
+    its first step (found by a user; this test failed on that code)."""
+    text = protocol_text("s:\n  density: {void_ratio: 0.80}\n  stress: {isotropic: 500 kPa}\n",
+                         LOAD.replace("1 %", "3 %") + HOLD % "1 h"
+                         + RELOAD.replace("1.5 %%", "10 %%") % "", parameter_set="I")
+    scene = build_scene(parse_protocol_text(text, "test.yaml"))
+    assert _levels(scene) == ["hypoplastic", "relaxational", "relaxational"]
+    assert scene.stage_levels[2].at_start and "hypoplastic" in scene.levels
+    result = run_scene(scene)
+    assert result.ok, [st.message for st in result.samples[0].stages]
+    hold, reload = result.samples[0].stages[1:]
+    T_start = hold.data["T_g"][-1]
+    assert T_start > 10.0 * 2.3e-10  # well above the prediction
+    assert reload.stats["level"] == "hypoplastic"
+    assert reload.stats["level_reason"].endswith(
+        f"(decided at the stage start: T_g = {T_start:.3g} there, alpha saturated; the rule "
+        "predicted relaxational)")
+    assert abs(reload.stats["alpha_change"]) <= TRANSFER_ALPHA_TOLERANCE * 0.7
+    assert reload.data["eps_a"][-1] == pytest.approx(0.10, rel=1e-9)
+
+
+def test_a_stage_whose_rates_no_solve_finds_stops_at_once_on_the_grid():
+    """The same programme with the reload forced relaxational: alpha re-saturates faster
+    than any rate can follow under the held radial stress, no rates hold it, and the stage
+    stops at its first step. odeint gives up after GRID_FAILED_SOLVES failed solves (it
+    had called the failing solve 4752 times first, 4.9 s, before the stepping loop stopped
+    the stage with the same reason)."""
+    from gsh_lab.solver.stage import GRID_FAILED_SOLVES
+
+    text = protocol_text("s:\n  density: {void_ratio: 0.80}\n  stress: {isotropic: 500 kPa}\n",
+                         LOAD.replace("1 %", "3 %") + HOLD % "1 h"
+                         + RELOAD.replace("1.5 %%", "10 %%") % "\n  level: relaxational",
+                         parameter_set="I")
+    reload = run_scene(build_scene(parse_protocol_text(text, "test.yaml"))).samples[0].stages[2]
+    assert reload.status == "stopped" and reload.stats["n_steps"] <= 2, reload.message
+    assert "cannot be held" in reload.message
+    assert reload.stats["newton_failures"] <= 3 * GRID_FAILED_SOLVES
+    assert reload.stats["method_used"].startswith("LSODA (fallback of odeint")
 
 
 def test_validate_warns_of_a_frozen_sample_and_a_start_from_rest():

@@ -45,3 +45,23 @@ def test_a_short_stage_late_in_a_protocol(method):
     # the deviator per unit time the same late as early (the duration's own rounding at
     # t0 = 1e5 s is 1.5e-11 s of 2e-6 s)
     assert ends["1e5 s"] == pytest.approx(ends["1e-3 s"], rel=1e-4)
+
+
+def test_output_points_the_protocol_time_cannot_resolve_are_merged():
+    """A stage that stops at its first step, 1e-12 s after a start at 1e4 s, gives its start
+    and its end (not 201 rows of one state whose time differences are rounding noise, which
+    a user differentiating the CSV divides by); a logarithmic grid starting 1e-10 s into a
+    stage at 1e5 s keeps only the times doubles there resolve, strictly increasing; grids
+    that resolve are untouched."""
+    import numpy as np
+
+    from gsh_lab.solver.stage import output_times
+
+    t = output_times(1e4, 1e4 + 1e-12, 201)
+    assert len(t) == 2 and t[0] == 1e4 and t[-1] == 1e4 + 1e-12
+    t = output_times(1e5, 1e5 + 3600.0, 21, log_from=1e-10)
+    assert 2 < len(t) < 21 and t[-1] == 1e5 + 3600.0
+    assert np.all(np.diff(t) > 1e3 * np.finfo(float).eps * 1e5)
+    for args in ((0.0, 100.0, 201), (1e5, 1e5 + 2e-6, 41)):
+        assert np.array_equal(output_times(*args), np.linspace(*args))
+    assert len(output_times(0.0, 3600.0, 31, log_from=1e-6)) == 31

@@ -76,12 +76,32 @@ def test_a_stiff_relaxational_stage_stops_with_the_reason(method, tmp_path):
 
 def test_the_test_can_be_turned_off_and_implicit_methods_ignore_it():
     """stiffness_check: false -- the explicit method crawls on to the step cap; LSODA on the
-    same stage finishes."""
+    same stage finishes, and the file says the check does not apply to it."""
     (st,) = run_scene(_scene("RK45", ", stiffness_check: false")).samples[0].stages
     assert st.status == "failed" and st.stats["n_steps"] == 3000
-    assert "step cap of 3000 steps" in st.message
-    (st,) = run_scene(_scene("LSODA")).samples[0].stages
+    assert "step cap of 3000 steps" in st.message and "stiffness_lambda" not in st.stats
+    scene = _scene("LSODA")
+    (st,) = run_scene(scene).samples[0].stages
     assert st.status == "completed", st.message
+    assert scene.solver_settings["stiffness_check"].startswith("not used")
+    assert _scene("RK45").solver_settings["stiffness_check"] is True
+
+
+def test_a_stiff_stage_that_can_finish_within_its_step_cap_goes_on():
+    """Found stiff, but at the stability-limited step the stage needs fewer steps than its cap
+    leaves (the isochoric triaxial to 0.5 %, R_T T_g = 1e2 /s: some 4500 steps): it goes on
+    and completes, as it did before the test existed, with a note; with a cap it cannot
+    finish within (3000), it stops at the detection, saying how many steps it would need."""
+    text = _stiff_triaxial_text(1e2 / 1.2e-4, "RK45").replace("rises_to: 5 %", "rises_to: 0.5 %")
+    st = run_scene(build_scene(parse_protocol_text(text, "s.yaml"))).samples[0].stages[0]
+    assert st.status == "completed", st.message
+    assert 3000 < st.stats["n_steps"] < 20000
+    assert "found the problem stiff from t =" in st.stats["stiffness_note"]
+    assert 1e2 < st.stats["stiffness_lambda"] < 1e3
+    text = text.replace("max_steps: 20000}", "max_steps: 3000}")
+    st = run_scene(build_scene(parse_protocol_text(text, "s.yaml"))).samples[0].stages[0]
+    assert st.status == "failed" and st.event == "stiff" and st.stats["n_steps"] < 2100
+    assert "more steps, beyond the" in st.message
 
 
 def test_a_stiffness_check_that_is_not_a_boolean_is_refused():

@@ -80,9 +80,15 @@ class LazyGroup(click.Group):
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, False, **extra)
         from gsh_lab.errors import one_line
+        from gsh_lab.interrupt import pending
 
         try:
             rv = super().main(args, prog_name, complete_var, False, **extra)
+        except SystemExit as exc:  # a command's own exit (1 on a breakdown, ...)
+            if pending() and exc.code != 130:  # ... after a Ctrl-C the interpreter dropped
+                click.echo("interrupted", err=True)
+                sys.exit(130)
+            raise
         except click.UsageError as exc:
             where = f"{exc.ctx.command_path}: " if exc.ctx is not None else ""
             click.echo(one_line(f"error: {where}{exc.format_message()}"), err=True)
@@ -93,8 +99,6 @@ class LazyGroup(click.Group):
         except (click.Abort, KeyboardInterrupt, EOFError):
             click.echo("interrupted", err=True)
             sys.exit(130)
-        from gsh_lab.interrupt import pending
-
         if pending():  # a Ctrl-C the interpreter dropped (see gsh_lab.interrupt)
             click.echo("interrupted", err=True)
             sys.exit(130)
@@ -129,8 +133,10 @@ def cli():
 def main():
     from gsh_lab import interrupt
 
-    interrupt.install()
+    previous = interrupt.install()
     try:
         cli(prog_name="gsh-lab")
     except KeyboardInterrupt:  # before click runs (the imports)
         sys.exit(130)
+    finally:  # (main() called in a long-lived process: it leaves no trace there)
+        interrupt.uninstall(previous)

@@ -18,9 +18,11 @@ def list_():
     from gsh_lab.resources import shipped_files
     from gsh_lab.yamlio import read_yaml_file
 
-    for name, path in shipped_files("protocols").items():
+    shipped = shipped_files("protocols")
+    width = max((len(n) for n in shipped), default=0)
+    for name, path in shipped.items():
         data, _ = read_yaml_file(path)
-        click.echo(f"{name:<24s} {data.get('description', '')}")
+        click.echo(f"{name:<{width}s}  {data.get('description', '')}")
 
 
 @protocols.command("show")

@@ -30,9 +30,11 @@ def _levels_shown(scene) -> str:
     from gsh_lab.compare import stage_levels_of
 
     by = Counter(stage_levels_of(scene))
-    if len(by) <= 1:
+    later = sum(sl.at_start for sl in scene.stage_levels)
+    note = f"; {later} decided at the stage start" if later else ""
+    if len(by) <= 1 and not later:
         return scene.level.name
-    return "per stage (" + ", ".join(f"{name} x{n}" for name, n in by.items()) + ")"
+    return "per stage (" + ", ".join(f"{name} x{n}" for name, n in by.items()) + note + ")"
 
 
 @click.command()
@@ -95,7 +97,9 @@ def run(protocol, output, parameter_set, set_values, plot_path, level, method, r
             if missing:
                 fail_input(f"--compare-levels: level '{richer}' needs {', '.join(missing)}, "
                            f"which parameter set '{scene.params.name}' lacks")
-    for w in scene.warnings:
+    from gsh_lab.scene.build import predicted_problems
+
+    for w in scene.warnings + predicted_problems(scene):  # (as validate says them)
         click.echo(f"warning: {w}", err=True)
     if not quiet:
         shown = ("auto (odeint where a stage's end is known, else LSODA)" if scene.auto_method
@@ -126,6 +130,12 @@ def run(protocol, output, parameter_set, set_values, plot_path, level, method, r
             if st.ok and quiet:
                 continue
             click.echo(line, err=not st.ok)
+    for sample in result.samples:
+        for st in sample.stages:
+            if st.ok and st.message.endswith("(already at stage start)"):
+                click.echo(f"warning: {sample.plan.spec.name} / {st.spec.name}: its until "
+                           "condition held at the stage start, so the stage computed nothing "
+                           "(check rises_to / falls_to and the value)", err=True)
     if comparison is not None:
         click.echo(comparison.table())
     if not quiet:

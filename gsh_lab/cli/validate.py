@@ -48,7 +48,12 @@ def _describe_shear(shear) -> str:
 def _describe_condition(c) -> str:
     if c.kind == "stationary":
         return f"{', '.join(c.variables)} stationary per {c.variable} (below {c.value:g})"
-    return f"{c.variable} {c.kind.replace('_', ' ')} {c.value:g}"
+    from gsh_lab.observables import VARIABLES
+    from gsh_lab.units import format_quantity
+
+    shown = (format_quantity(c.value, VARIABLES[c.variable][0]) if c.variable in VARIABLES
+             else f"{c.value:g}")  # as run says it (kPa, %, s)
+    return f"{c.variable} {c.kind.replace('_', ' ')} {shown}"
 
 
 @click.command()
@@ -80,7 +85,10 @@ def validate(protocol, parameter_set, set_values, level):
                    f"{s.spec.preparation}")
     from gsh_lab.compare import stage_levels_of
 
-    for st, lvl in zip(scene.stages, stage_levels_of(scene)):
+    decided = [sl.at_start for sl in scene.stage_levels] or [False] * len(scene.stages)
+    for st, lvl, later in zip(scene.stages, stage_levels_of(scene), decided):
+        if later:
+            lvl += ", or hypoplastic: decided at the stage start on its T_g"
         if st.measures:
             ctl = ", ".join(_describe_measure(m) for m in st.measures)
         else:

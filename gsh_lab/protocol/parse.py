@@ -732,10 +732,11 @@ def load_protocol(path: str | Path) -> Protocol:
         shipped = shipped_files("protocols")
         if str(path) in shipped:
             p = shipped[str(path)]
-        else:
-            raise InputError(
-                f"no such file, and not a shipped protocol (shipped: {', '.join(shipped)})",
-                source=str(path),
-            )
+        else:  # the likely name first (the line is capped): a typo, or a shipped file's path
+            hint = get_close_matches(p.stem, list(shipped), n=1, cutoff=0.6)
+            mean = (f"; did you mean the shipped protocol '{hint[0]}'?" if hint else
+                    "; 'gsh-lab protocols list' shows the shipped ones")
+            raise InputError(f"no such file, and not a shipped protocol{mean}",
+                             source=str(path))
     data, text = read_yaml_file(p)
     return parse_protocol_data(data, text, p.name, p.resolve().parent)

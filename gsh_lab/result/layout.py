@@ -62,11 +62,13 @@ sample's initial state; SI units (Pa, s).
            that ran the stage, and why if it was a fallback), jacobian (its kind),
            jacobian_exact and jacobian_fallbacks (Jacobians by the implicit function
            theorem, and by complex step; not on the fast path), grid_nfev (only
-           after a grid method's fallback), stiffness_lambda [1/s] (only on a stage
-           an explicit method found stiff: the |lambda| it measured), jammed_at [s] and
+           after a grid method's fallback), stiffness_lambda [1/s] and stiffness_note
+           (only on a stage an explicit method found stiff: the |lambda| it measured,
+           and where it went on), jammed_at [s] and
            eps_s_at_jamming (only on stages that start unjammed; NaN if the
            sample did not jam in the stage), level and level_reason (the stage's
-           model level and why), level_transfer (how the state crossed to it from
+           model level and why; a level decided at the stage start says so),
+           level_transfer (how the state crossed to it from
            the stage before: '' without a change), alpha_change,
            elastic_strain_change and stress_jump (relative; the stress is kept)
 """

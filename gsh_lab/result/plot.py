@@ -452,7 +452,13 @@ class _Canvas:
                 else:
                     label = sample + label_suffix if i == 0 else None
                     ls = style
-                ax.plot(x[keep], y[keep], ls, color=color, label=label)
+                xs, ys = x[keep], y[keep]
+                if yname in _ANGLES and len(ys) > 1:  # (-90, 90]: no line across the wrap
+                    cut = np.flatnonzero(np.abs(np.diff(ys)) > 90.0) + 1
+                    xs, ys = np.insert(xs, cut, np.nan), np.insert(ys, cut, np.nan)
+                if len(xs) and np.ptp(xs) == 0.0 and np.ptp(ys) == 0.0:
+                    ls = "o"  # a stage that stays at one point (a held state): a marker
+                ax.plot(xs, ys, ls, color=color, label=label)
                 if keep.any():
                     seen["x"] += [float(x[keep].min()), float(x[keep].max())]
                     seen["y"] += [float(y[keep].min()), float(y[keep].max())]
@@ -691,6 +697,10 @@ def _panels(kind: str, runs: dict):
     raise ValueError(f"unknown plot kind {kind!r}; valid: auto, {', '.join(KINDS)}")
 
 
+#: angle outputs in (-90, 90] deg: their curves are broken where they wrap
+_ANGLES = ("principal_stress_angle",)
+
+
 def _footnote(fig, notes: list[str], extra: list[str] = ()) -> None:
     lines = []
     width = max(60, int(15.5 * fig.get_figwidth()))  # characters of 7.5 pt monospace
@@ -745,7 +755,7 @@ def set_label(info: dict) -> str:
     over = info.get("overrides") or {}
     text = f"set {info.get('set_name', '?')}"
     if over:
-        text += ", " + ", ".join(f"{k} = {v}" for k, v in over.items())
+        text += ", " + ", ".join(f"{k} = {_value_text(v)}" for k, v in over.items())
     return text
 
 

@@ -87,14 +87,25 @@ dense flow) ``T_g``. At a change (:func:`gsh_lab.lab.transfer_state`):
   ``alpha_change``, ``elastic_strain_change`` and ``stress_jump``.
 
 Why a stage whose incoming alpha is not saturated runs relaxational as a whole
-(rather than switching levels inside it, or refusing): the level of every stage
-is then known before the run -- ``gsh-lab validate`` prints it, a sweep records
-one level per stage --, a stage's record holds one level, and the cost is that
-of one relaxational stage. Switching to the hypoplastic level once alpha has
-re-saturated would need a run-time criterion and two levels in one stage's
-output; refusing would stop a protocol the relaxational level can follow (under
-strain control). The prediction of the incoming ``T_g`` uses the fastest decay a
-held stress allows (``r_T <= R_T``, [3b-9]); where it errs, the run-time check
+(rather than switching levels inside it, or refusing): a stage's record holds
+one level, and the cost is that of one relaxational stage. Switching to the
+hypoplastic level once alpha has re-saturated would need a run-time criterion
+and two levels in one stage's output; refusing would stop a protocol the
+relaxational level can follow (under strain control).
+
+Which of the two a rule-chosen stage after a ``T_g`` stage runs (``T_alpha >
+0``) is decided at its start, on the ``T_g`` the sample actually has
+(:attr:`StageLevel.at_start`; the stage's ``level_reason`` says so): hypoplastic
+where alpha is within the tolerance of saturation, else relaxational. The
+prediction of the incoming ``T_g`` (:func:`predicted_temperatures`) uses the
+fastest decay a held stress allows (``r_T <= R_T``, [3b-9]), a lower bound: a
+creeping sample feeds ``T_g`` through its own creep rate (a 1 h creep hold of set
+I after loading at 1e-4 /s ends at ``T_g = 1.3e-8``, 57 times the predicted
+2.3e-10). Decided on the prediction, such a stage ran relaxational and, holding a
+stress, stopped at its first step, where the hypoplastic level runs it to the end.
+``gsh-lab validate`` prints the predicted level ("decided at the stage start") and
+warns on the prediction; ``/model`` records the planned levels and each stage the
+one it ran. Where a forced level meets an unsaturated alpha, the run-time check
 above still refuses a change beyond the tolerance. Under held stresses with
 ``T_alpha > 0`` the relaxational level cannot follow the re-saturation either
 (alpha rises within ``1/(R_T T_c)`` faster than any strain rate can compensate:
@@ -127,6 +138,11 @@ class StageLevel:
     name: str
     reason: str
     forced: bool = False
+    #: chosen by the rule after a stage with T_g dynamics, and needing no more than the
+    #: hypoplastic level itself: the run decides at the stage start, on the T_g the sample
+    #: actually has, between hypoplastic (alpha saturated) and relaxational (module
+    #: docstring, "Level changes"); ``name`` is the rule's prediction
+    at_start: bool = False
 
 
 @dataclass
@@ -543,7 +559,11 @@ def _resolve_stage_levels(protocol: Protocol, params: ParameterSet, level: str |
         elif protocol.model.level != "auto" and level is None:
             name, where = protocol.model.level, "in the protocol (model.level)"
         else:
-            out.append(StageLevel(*auto[i]))
+            prev = out[-1] if out else None  # (its level, or one decided at its start)
+            decide = (prev is not None and (prev.name != "hypoplastic" or prev.at_start)
+                      and bool(params.get("T_alpha"))
+                      and _level_from(needs[i])[0] == "hypoplastic")
+            out.append(StageLevel(*auto[i], at_start=decide))
             continue
         if name == "hypoplastic":
             for path, why, hard, _ in needs[i]:
@@ -567,7 +587,10 @@ def _level_instances(protocol: Protocol, params: ParameterSet,
     """One level object per level some stage runs on. ``model.options`` are checked against
     the richest of them (each richer level knows its leaner ones' options); each level gets
     the options it declares."""
-    names = sorted({sl.name for sl in stage_levels}, key=list(LEVELS).index)
+    names = {sl.name for sl in stage_levels}
+    if any(sl.at_start for sl in stage_levels):  # (both candidates of a stage start)
+        names |= {"hypoplastic", "relaxational"}
+    names = sorted(names, key=list(LEVELS).index)
     options = protocol.model.options
     out = {}
     for name in reversed(names):  # the richest first: it refuses unknown options
@@ -805,11 +828,12 @@ def predicted_problems(scene: Scene) -> list[str]:
         if level == "hypoplastic":
             if i > 0 and levels[i - 1] != "hypoplastic" and unsaturated(T_in[i], params):
                 out.append(
-                    f"{stage.path} ({stage.name}) runs hypoplastic as requested but starts with "
-                    f"T_g of about {T_in[i]:.2g} (after {scene.stages[i - 1].name}), below "
-                    f"{1 / TRANSFER_ALPHA_TOLERANCE - 1:g} T_alpha: the level change will be "
-                    "refused at its start (alpha is not saturated). Fix: let the level rule "
-                    "choose its level, or keep alpha saturated (T_alpha: 0)")
+                    f"{stage.path} ({stage.name}) runs hypoplastic as requested but may start "
+                    f"with T_g as low as {T_in[i]:.2g} (after {scene.stages[i - 1].name}; the "
+                    f"fastest decay), below {1 / TRANSFER_ALPHA_TOLERANCE - 1:g} T_alpha: the "
+                    "level change is then refused at its start (alpha is not saturated). Fix: "
+                    "let the level rule choose its level (it decides at the stage start), or "
+                    "keep alpha saturated (T_alpha: 0)")
             continue
         where = f"{stage.path} ({stage.name})"
         driven = stage_is_driven(stage)
@@ -834,6 +858,15 @@ def predicted_problems(scene: Scene) -> list[str]:
                 else:
                     fix = ("keep alpha saturated (T_alpha: 0, as the paper's creep [3b-10]), "
                            "shorten the stage before, or drive this stage under strain control")
+                if sl.at_start:
+                    out.append(
+                        f"{where} may stop at its first step: if its T_g is as low as "
+                        f"predicted ({T0:.2g}, the fastest decay, below the T_c ~ {Tc:.2g} of "
+                        "its rate), alpha is not saturated there, it runs relaxational, and "
+                        "holding a stress it cannot follow alpha's re-saturation (T_alpha = "
+                        f"{Ta:g} > 0); the run decides its level at the stage start and runs "
+                        f"it hypoplastic if alpha is saturated. Fix, to be sure: {fix}")
+                    continue
                 out.append(
                     f"{where} will likely stop at its first step: it holds a stress on the "
                     f"{level} level and {why}, so alpha(T_g) rises faster than any strain "

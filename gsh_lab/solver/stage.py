@@ -120,6 +120,14 @@ class StageIntegration:
             y[:, -1] = self.y_end
             return self.grid[1], y
         t = output_times(t0, t1, points, every, log_from)
+        if points and log_from is None and every is None and len(t) < points:
+            self.stats["output_note"] = (
+                f"{points} output points asked, {len(t)} given: the stage lasted "
+                f"{t1 - t0:.3g} s, at the protocol time's resolution")
+        elif points and log_from is not None and len(t) < points:
+            self.stats["output_note"] = (
+                f"{points} output points asked, {len(t)} given: points closer together than "
+                f"the protocol time (about {t0:.3g} s) resolves are merged")
         y = np.atleast_2d(self.solution(t))
         y[:, -1] = self.y_end
         return t, y
@@ -141,7 +149,37 @@ def output_times(t0: float, t1: float, points: int | None = None, every: float |
             t[-1] = t1
     else:
         t = np.linspace(t0, t1, max(int(points or 2), 2))
-    return t
+    return _resolvable(t)
+
+
+#: failed rate solves (no rates hold the targets) after which a grid method gives up and the
+#: stage falls back to the stepping loop, which stops it with the reason
+GRID_FAILED_SOLVES = 20
+
+#: output times closer than this many rounding units of the protocol time are one point
+_RESOLUTION_ULPS = 1e3
+
+
+def _resolvable(t: np.ndarray) -> np.ndarray:
+    """The grid without points closer to the one before than the protocol time resolves
+    (``_RESOLUTION_ULPS`` rounding units of ``max(|t|, 1 s)``): a stage that stops at its
+    first step, 1e-12 s after a start late in a protocol, gives its start and its end, not
+    N copies of one state whose time differences are rounding noise; the end is kept."""
+    if len(t) < 3:
+        return t
+    tres = _RESOLUTION_ULPS * np.finfo(float).eps * max(abs(t[0]), abs(t[-1]), 1.0)
+    if np.min(np.diff(t)) > tres:
+        return t
+    keep = [0]
+    for k in range(1, len(t)):
+        if t[k] - t[keep[-1]] > tres:
+            keep.append(k)
+    if keep[-1] != len(t) - 1:
+        if len(keep) > 1:
+            keep[-1] = len(t) - 1  # (the end replaces the last point before it)
+        else:
+            keep.append(len(t) - 1)
+    return t[keep]
 
 
 class GridSolution:
@@ -252,14 +290,16 @@ def integrate_stage(
     if m.grid:
         if planned is None:
             integ = integrate_stage(system, y0, t0, t_bound, m.fallback, rtol, atol, events,
-                                    max_steps, residual_limit, stop_message)
+                                    max_steps, residual_limit, stop_message,
+                                    stiffness_check=stiffness_check)
             integ.stats["method_used"] = (f"{m.fallback} (fallback of {m.name}: the stage's "
                                           "end is not known in advance)")
             return integ
         return _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps,
                                   residual_limit, planned, output or (None, None, None))
     integ = _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_steps,
-                                residual_limit, stop_message, stiffness_check)
+                                residual_limit, stop_message, stiffness_check,
+                                planned[0] if planned is not None else None)
     integ.stats.setdefault("method_used", m.name)
     return integ
 
@@ -312,6 +352,16 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
 
         def jac(tau_, y_):
             return jac_t(t0 + tau_, y_)
+    fails0 = getattr(system, "newton_failures", None)
+    if fails0 is not None:  # rates that no solve finds: give up at once (NaN), and let the
+        # stepping loop stop the stage with its reason -- a state without rates had odeint
+        # call the failing solve thousands of times first (4752 for one step, 4.9 s)
+        solvable, nan_rates = fun, [math.nan] * len(y0)
+
+        def fun(t_, y_):
+            if system.newton_failures - fails0 > GRID_FAILED_SOLVES:
+                return nan_rates
+            return solvable(t_, y_)
     bounds = [ev.bound for ev in events if ev.bound is not None]
     if bounds:  # past a bound the stage breaks down: odeint gives up at once (NaN)
         unbounded, nan = fun, [math.nan] * len(y0)
@@ -472,7 +522,8 @@ def _dense_maker(solver, late=None):
 
 
 def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_steps,
-                        residual_limit, stop_message, stiffness_check=True) -> StageIntegration:
+                        residual_limit, stop_message, stiffness_check=True,
+                        known_end=None) -> StageIntegration:
     """Our stepping loop over a scipy ``OdeSolver`` (events on the dense output).
 
     The solver runs in the stage's own time ``tau = t - t0``: a stage that starts late in a
@@ -512,6 +563,7 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
     n_steps = tiny_steps = 0
     stiff = (StiffnessDetector(m.stiffness_limit)
              if stiffness_check and m.stiffness_limit and hasattr(solver, "K") else None)
+    stiff_from = None  # (t, |lambda|) where a stage found stiff went on: it can finish
     max_res = system.residual(t0, y0)
     y_end = y0.copy()
     while solver.status == "running":
@@ -593,13 +645,23 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
         estimate = stiff.after_step(solver) if stiff is not None else None
         if estimate is not None:
             h = solver.h_previous
-            status, fired = FAILED, "stiff"
-            message = (f"{m.name} found the problem stiff at t = {t0 + t_new:.6g} s: steps "
-                       f"of {h:.3g} s held at its stability limit (h|lambda| = "
-                       f"{estimate:.3g}, |lambda| ~ {estimate / h:.3g} /s) for "
-                       f"{stiff.needed} checks in a row, so it would crawl on; use odeint, "
-                       "LSODA or Radau (or solver: {stiffness_check: false} to go on)")
-            break
+            # at the stability-limited step the stage still needs (t_end - t)/h steps: it
+            # stops only where they exceed what its step cap leaves (it would fail there,
+            # after minutes); with its end unknown, or within the cap, it goes on, noted
+            need = (known_end - t0 - t_new) / h if known_end is not None else None
+            if need is None or need <= max_steps - n_steps:
+                stiff_from, stiff = (t0 + t_new, estimate / h), None
+            else:
+                status, fired = FAILED, "stiff"
+                stiff_from = (t0 + t_new, estimate / h)
+                message = (f"{m.name} found the problem stiff at t = {t0 + t_new:.6g} s: steps "
+                           f"of {h:.3g} s held at its stability limit (h|lambda| = "
+                           f"{estimate:.3g}, |lambda| ~ {estimate / h:.3g} /s) for "
+                           f"{stiff.needed} checks in a row; at that step the stage needs "
+                           f"about {need:.3g} more steps, beyond the {max_steps - n_steps} "
+                           "its step cap leaves: use odeint, LSODA or Radau (or raise "
+                           "solver.max_steps, or solver: {stiffness_check: false})")
+                break
         if n_steps >= max_steps:
             status, message = (FAILED, f"step cap of {max_steps} steps reached at "
                                f"t = {t0 + t_new:.6g} s")
@@ -627,6 +689,11 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
         max_residual=float(max_res),
         stats=rate_solve_stats(system),
     )
-    if fired == "stiff":  # the dominant eigenvalue the stiffness test measured [1/s]
-        late[0].stats["stiffness_lambda"] = float(estimate / solver.h_previous)
+    if stiff_from is not None:  # the dominant eigenvalue the stiffness test measured [1/s]
+        late[0].stats["stiffness_lambda"] = float(stiff_from[1])
+        if fired != "stiff":
+            late[0].stats["stiffness_note"] = (
+                f"{m.name} found the problem stiff from t = {stiff_from[0]:.6g} s (|lambda| ~ "
+                f"{stiff_from[1]:.3g} /s): its steps were held at the stability limit; "
+                "odeint, LSODA or Radau take far fewer")
     return late[0]

@@ -3,8 +3,10 @@
 An explicit method on a stiff problem does not fail: it takes steps at the edge of its
 stability region, whatever the tolerance, and crawls -- a relaxational stage whose
 ``T_g`` relaxes at ``R_T T_g`` ~ 1e5 /s needs millions of steps for a minute of loading.
-Without a test it runs into the step cap after minutes and says only that. With it the
-stage stops after about a thousand steps and says why, and which methods to use instead.
+Without a test it runs into the step cap after minutes and says only that. With it a
+stage that could not finish within its cap stops after 1000-2000 steps and says why, how
+many steps it would need, and which methods to use instead; one that can finish goes on,
+noted (:func:`gsh_lab.solver.stage._integrate_stepping` decides).
 
 The test is the one of Hairer's codes DOPRI5 and DOP853 (E. Hairer, G. Wanner, *Solving
 Ordinary Differential Equations II*, 2nd ed., Springer 1996, Sec. IV.2, "Automatic

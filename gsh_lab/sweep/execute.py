@@ -469,6 +469,7 @@ def run_sweep(spec: SweepSpec, output: str | Path, *, workers: int | None = None
             local_stream(plan, chunks(pending, n, chunk_size), n, journal.dir, journal.fd)
         try:
             for answer in stream:
+                interrupt.check()  # a Ctrl-C the interpreter dropped (gsh_lab.interrupt)
                 t0 = time.perf_counter()
                 header, cpu = journal.add(answer, columns)
                 report.timing.update(worker_cpu=cpu)
