@@ -464,7 +464,7 @@ class ElementSystem:
                 phi = solver.phi
             return v, G0 + G1 * (v[0] + v[1] + v[2]) + G2 * phi - mu
 
-        v0 = self._v_cache
+        v0 = [float(a.real) for a in self._v_cache]  # (the start of the iteration only)
         ell0 = v0[0] + v0[1] + v0[2]
         w0 = [a - ell0 / 3.0 for a in v0]
         mu0 = G0 + G1 * ell0 + G2 * (w0[0] ** 2 + w0[1] ** 2 + w0[2] ** 2 + k.z * ell0 ** 2)

@@ -284,7 +284,9 @@ def integrate_stage(
     ``planned`` a grid method runs on its fallback stepping method.
 
     ``stiffness_check``: an explicit method's stage stops (failed, event ``stiff``) when
-    Hairer's test finds the problem stiff (:mod:`gsh_lab.solver.stiffness`).
+    Hairer's test finds the problem stiff (:mod:`gsh_lab.solver.stiffness`) and, its end
+    known (``planned``), it would need more steps at its stability-limited step than
+    ``max_steps`` leaves; otherwise it goes on and records ``stiffness_note``.
     """
     m = get_method(method)
     if m.grid:
