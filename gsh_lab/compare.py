@@ -99,6 +99,20 @@ def stage_levels_of(scene: Scene) -> list[str]:
             else [scene.level.name] * len(scene.stages))
 
 
+def levels_that_ran(scene: Scene, result: RunResult) -> list[str]:
+    """The level each stage of ``result`` ran on (a stage decided at its start may differ
+    from the plan, :attr:`~gsh_lab.scene.build.StageLevel.at_start`): per stage, the richest
+    any sample ran; the plan's where no sample recorded one."""
+    order = list(LEVELS)
+    out = stage_levels_of(scene)
+    for i in range(len(out)):
+        ran = {s.stages[i].stats.get("level") for s in result.samples if i < len(s.stages)}
+        ran.discard(None)
+        if ran:
+            out[i] = max(ran, key=order.index)
+    return out
+
+
 def richer_levels(scene: Scene) -> list[str]:
     """Each stage's next richer level (its own where it is the richest)."""
     return [next_richer(name) or name for name in stage_levels_of(scene)]
@@ -113,8 +127,9 @@ def compare_levels(scene: Scene, lean_result: RunResult | None = None, rich: str
     lean = scene.level.name
     lean_result = lean_result or run_scene(scene)
     order = list(LEVELS)
-    lean_levels = stage_levels_of(scene)
-    rich_levels = [rich] * len(lean_levels) if rich else richer_levels(scene)
+    lean_levels = levels_that_ran(scene, lean_result)
+    rich_levels = ([rich] * len(lean_levels) if rich
+                   else [next_richer(name) or name for name in lean_levels])
     if rich is None and rich_levels == lean_levels:
         return LevelComparison(lean, None, f"'{lean}' is the richest level of this version; "
                                "there is nothing richer to compare with", lean_result)

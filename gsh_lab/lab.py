@@ -416,8 +416,8 @@ def run_stages(scene: Scene, plan: SamplePlan, element) -> SampleResult:
     for index, stage in enumerate(scene.stages):
         check_interrupt()
         here = levels[index]
-        if here.at_start and not failed:
-            here = _level_at_start(here, current, y, params)
+        if here.at_start and not failed and hasattr(element, "transfer"):
+            here = _level_at_start(here, current, y, params, scene)
         level_stats = {"level": here.name, "level_reason": here.reason}
         if failed:
             results.append(StageResult(stage, index, SKIPPED,
@@ -695,12 +695,13 @@ def _collect(system, params, t_out, y_out, fast=None) -> dict[str, np.ndarray]:
     return data
 
 
-def _level_at_start(planned: StageLevel, current: str, y, params) -> StageLevel:
+def _level_at_start(planned: StageLevel, current: str, y, params, scene) -> StageLevel:
     """The level of a rule-chosen stage that starts after a stage with ``T_g`` dynamics
     (:attr:`StageLevel.at_start`), on the ``T_g`` it actually starts with: hypoplastic where
     alpha is saturated within the level-change tolerance, else relaxational (the level the
     stage before ran, if richer). ``gsh_lab.scene.build``'s docstring, "Level changes"."""
-    T = float(y[6]) if current != "hypoplastic" and len(y) > 6 else math.inf
+    names = scene.levels[current].state_names if current in scene.levels else ()
+    T = float(y[list(names).index("T_g")]) if "T_g" in names else math.inf
     if unsaturated(T, params):
         name = current if current != "hypoplastic" else "relaxational"
         why = "not saturated: it re-saturates in the stage"

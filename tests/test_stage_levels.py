@@ -206,6 +206,42 @@ def test_a_stage_whose_rates_no_solve_finds_stops_at_once_on_the_grid():
     assert reload.stats["method_used"].startswith("LSODA (fallback of odeint")
 
 
+def test_the_full_tensor_element_decides_no_level_at_a_stage_start():
+    """Simple shear after a creep hold: the tensor element runs every stage on one level, so
+    no stage is decided at its start (it has no level transfer; its T_g is not y[6]) -- a
+    reviewer's case that crashed with AttributeError."""
+    stages = ("- name: load\n  control: {axial: {strain_rate: 1e-4 /s}, radial: "
+              "{strain_rate: 0 /s}}\n  until: [{variable: eps_a, rises_to: 0.5 %}]\n"
+              + HOLD % "1 h"
+              + "- name: shear\n  control: {simple_shear: {rate: 1e-3 /s, normal_stress: hold}}"
+              "\n  duration: 10 s\n  output: {points: 5}\n")
+    text = protocol_text("s:\n  density: {void_ratio: 0.80}\n  stress: {isotropic: 500 kPa}\n",
+                         stages, parameter_set="I")
+    scene = build_scene(parse_protocol_text(text, "test.yaml"))
+    assert not any(sl.at_start for sl in scene.stage_levels)
+    assert len({sl.name for sl in scene.stage_levels}) == 1
+    result = run_scene(scene)
+    assert len(result.samples[0].stages) == 3
+    assert all(st.stats["level"] == scene.stage_levels[0].name
+               for st in result.samples[0].stages)
+
+
+def test_compare_levels_starts_from_the_levels_that_ran():
+    """--compare-levels on the programme whose reload is decided hypoplastic at its start:
+    the reload is compared hypoplastic -> relaxational (the level that ran, one richer), not
+    relaxational -> dense_flow (the plan's), where it would stop at its first step."""
+    from gsh_lab.compare import compare_levels
+
+    text = protocol_text("s:\n  density: {void_ratio: 0.80}\n  stress: {isotropic: 500 kPa}\n",
+                         LOAD.replace("1 %", "3 %") + HOLD % "1 h"
+                         + RELOAD.replace("1.5 %%", "4 %%") % "", parameter_set="I")
+    scene = build_scene(parse_protocol_text(text, "test.yaml"))
+    cmp = compare_levels(scene, parameter_set=None)
+    assert cmp.stage_levels[2] == ("reload", "hypoplastic", "relaxational"), cmp.stage_levels
+    reload = cmp.rich_result.samples[0].stages[2]
+    assert reload.stats["level"] == "relaxational"
+
+
 def test_validate_warns_of_a_frozen_sample_and_a_start_from_rest():
     hold_first = build_scene(_protocol(HOLD % "1 s" + RELOAD % ""))
     assert any(w.startswith("stages[0] (hold) starts with T_g = 0 and has no T_a") and

@@ -65,3 +65,17 @@ def test_output_points_the_protocol_time_cannot_resolve_are_merged():
     for args in ((0.0, 100.0, 201), (1e5, 1e5 + 2e-6, 41)):
         assert np.array_equal(output_times(*args), np.linspace(*args))
     assert len(output_times(0.0, 3600.0, 31, log_from=1e-6)) == 31
+
+
+@pytest.mark.parametrize("method", ["odeint", "LSODA"])
+def test_every_method_merges_the_same_unresolvable_output_points(method):
+    """401 points on a 2 us stage at t0 = 1e5 s: the grid method (odeint) merges them by the
+    same rule as the stepping loop's outputs, in protocol time, and says so."""
+    import numpy as np
+
+    text = SCENE.format(method=method, rest="1e5 s").replace("points: 41", "points: 401")
+    shear = run_text(text).samples[0].stages[1]
+    t = shear.data["time"]
+    assert len(t) < 401 and "401 output points asked" in shear.stats["output_note"]
+    assert np.min(np.diff(t)) > 1e3 * np.finfo(float).eps * 1e5
+    assert shear.stats["method_used"].split()[0] == method

@@ -88,7 +88,8 @@ def validate(protocol, parameter_set, set_values, level):
     decided = [sl.at_start for sl in scene.stage_levels] or [False] * len(scene.stages)
     for st, lvl, later in zip(scene.stages, stage_levels_of(scene), decided):
         if later:
-            lvl += ", or hypoplastic: decided at the stage start on its T_g"
+            other = "relaxational" if lvl == "hypoplastic" else "hypoplastic"
+            lvl += f", or {other}: decided at the stage start on its T_g"
         if st.measures:
             ctl = ", ".join(_describe_measure(m) for m in st.measures)
         else:

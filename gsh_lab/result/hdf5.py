@@ -115,6 +115,8 @@ def write_result_group(f, result, command: list[str] | None = None,
     stage_levels = getattr(scene, "stage_levels", None) or ()
     g.attrs["levels"] = _json([sl.name for sl in stage_levels] if stage_levels
                               else [scene.level.name] * len(scene.stages))
+    g.attrs["levels_at_start"] = _json([sl.at_start for sl in stage_levels] if stage_levels
+                                       else [False] * len(scene.stages))
     g.attrs["element"] = _element(scene)
     g.attrs["description"] = scene.level.description
     g.attrs["options"] = _json(scene.level.options)

@@ -16,7 +16,10 @@ sample's initial state; SI units (Pa, s).
                                  set_name, set_source, set_meta, set_text (JSON or
                                  text), rho_lp_over_rho_cp
 /model                    attrs: level (the richest level any stage runs on),
-                                 levels (JSON: each stage's level, in stage order),
+                                 levels (JSON: each stage's planned level, in stage
+                                 order; the one it ran is the stage's attribute level),
+                                 levels_at_start (JSON: which are decided at the
+                                 stage start),
                                  level_reason (why, and which stage runs on which
                                  level), element ('principal': fixed principal axes,
                                  or 'tensor': full symmetric tensors, simple shear),

@@ -485,6 +485,11 @@ class _Canvas:
             if 0 < hi - lo <= 1e-6 * max(abs(lo), abs(hi)):  # a held value: show it flat
                 mid = 0.5 * (lo + hi)
                 ax.set_ylim(mid - 0.01 * abs(mid), mid + 0.01 * abs(mid))
+            elif 0 < hi - lo <= 1e-7 and _scale(yname)[1] == "%":
+                # a held strain (the volume of a creep at constant density): its rounding
+                # noise, below the solver's default absolute tolerance (1e-9), shown flat
+                mid = 0.5 * (lo + hi)
+                ax.set_ylim(mid - 1e-3, mid + 1e-3)
         ax.grid(True, alpha=0.3)
         if legend and ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize="small")

@@ -578,7 +578,8 @@ def _resolve_stage_levels(protocol: Protocol, params: ParameterSet, level: str |
         richest = max((sl.name for sl in out), key=list(LEVELS).index)
         out = [StageLevel(richest, f"{sl.reason} (the full-tensor element runs every stage on "
                           f"one level, the richest any stage needs: {richest})", sl.forced)
-               if sl.name != richest else sl for sl in out]
+               if sl.name != richest else StageLevel(sl.name, sl.reason, sl.forced)
+               for sl in out]  # (one level for every stage: none decided at its start)
     return out, warnings
 
 

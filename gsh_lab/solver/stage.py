@@ -134,8 +134,9 @@ class StageIntegration:
 
 
 def output_times(t0: float, t1: float, points: int | None = None, every: float | None = None,
-                 log_from: float | None = None) -> np.ndarray:
-    """The output grid of a stage on ``[t0, t1]`` (see :meth:`StageIntegration.sample`)."""
+                 log_from: float | None = None, resolve: bool = True) -> np.ndarray:
+    """The output grid of a stage on ``[t0, t1]`` (see :meth:`StageIntegration.sample`);
+    ``resolve``: without the points the time cannot resolve (:func:`resolvable_index`)."""
     if log_from is not None and log_from < t1 - t0:
         n = max(int(points or 2), 2)
         t = np.concatenate([[t0], t0 + np.geomspace(log_from, t1 - t0, n - 1)])
@@ -149,27 +150,28 @@ def output_times(t0: float, t1: float, points: int | None = None, every: float |
             t[-1] = t1
     else:
         t = np.linspace(t0, t1, max(int(points or 2), 2))
-    return _resolvable(t)
+    return t[resolvable_index(t)] if resolve else t
 
 
-#: failed rate solves (no rates hold the targets) after which a grid method gives up and the
-#: stage falls back to the stepping loop, which stops it with the reason
+#: failed rate solves in a row (no rates hold the targets) after which a grid method gives
+#: up and the stage falls back to the stepping loop, which stops it with the reason
 GRID_FAILED_SOLVES = 20
 
 #: output times closer than this many rounding units of the protocol time are one point
 _RESOLUTION_ULPS = 1e3
 
 
-def _resolvable(t: np.ndarray) -> np.ndarray:
-    """The grid without points closer to the one before than the protocol time resolves
-    (``_RESOLUTION_ULPS`` rounding units of ``max(|t|, 1 s)``): a stage that stops at its
-    first step, 1e-12 s after a start late in a protocol, gives its start and its end, not
-    N copies of one state whose time differences are rounding noise; the end is kept."""
+def resolvable_index(t: np.ndarray):
+    """The points of the grid ``t`` (protocol times) to keep: none closer to the one before
+    than the protocol time resolves (``_RESOLUTION_ULPS`` rounding units of ``max(|t|, 1
+    s)``); a stage that stops at its first step, 1e-12 s after a start late in a protocol,
+    gives its start and its end, not N copies of one state whose time differences are
+    rounding noise; the end is kept. A slice (every point) where all resolve."""
     if len(t) < 3:
-        return t
+        return slice(None)
     tres = _RESOLUTION_ULPS * np.finfo(float).eps * max(abs(t[0]), abs(t[-1]), 1.0)
     if np.min(np.diff(t)) > tres:
-        return t
+        return slice(None)
     keep = [0]
     for k in range(1, len(t)):
         if t[k] - t[keep[-1]] > tres:
@@ -179,7 +181,7 @@ def _resolvable(t: np.ndarray) -> np.ndarray:
             keep[-1] = len(t) - 1  # (the end replaces the last point before it)
         else:
             keep.append(len(t) - 1)
-    return t[keep]
+    return np.array(keep)
 
 
 class GridSolution:
@@ -341,9 +343,13 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
             return fallback("an event holds at the stage start")
     # odeint runs in the stage's own time tau = t - t0 (as the stepping loop does): a short
     # stage late in a protocol would otherwise step below the spacing of doubles at t0
-    tau = output_times(0.0, t_end - t0, *output)
+    tau = output_times(0.0, t_end - t0, *output, resolve=False)
     t = t0 + tau
     t[-1] = t_end
+    keep = resolvable_index(t)  # (in protocol time, as the stepping loop's outputs)
+    tau, t = tau[keep], t[keep]
+    asked = len(output_times(0.0, t_end - t0, *output, resolve=False))
+    merged = len(t) < asked
     fun = getattr(system, "rhs_grid", None) or getattr(system, "rhs_list", system.rhs)
     jac = getattr(system, "jacobian_list", system.jacobian)
     if t0 != 0.0:  # (the first stage, t0 = 0, calls the system directly)
@@ -358,12 +364,15 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
     if fails0 is not None:  # rates that no solve finds: give up at once (NaN), and let the
         # stepping loop stop the stage with its reason -- a state without rates had odeint
         # call the failing solve thousands of times first (4752 for one step, 4.9 s)
-        solvable, nan_rates = fun, [math.nan] * len(y0)
+        solvable, nan_rates, in_a_row = fun, [math.nan] * len(y0), [0]
 
-        def fun(t_, y_):
-            if system.newton_failures - fails0 > GRID_FAILED_SOLVES:
+        def fun(t_, y_):  # (failures in a row, not a stray one at a trial state)
+            if in_a_row[0] > GRID_FAILED_SOLVES:
                 return nan_rates
-            return solvable(t_, y_)
+            before = system.newton_failures
+            out = solvable(t_, y_)
+            in_a_row[0] = in_a_row[0] + 1 if system.newton_failures > before else 0
+            return out
     bounds = [ev.bound for ev in events if ev.bound is not None]
     if bounds:  # past a bound the stage breaks down: odeint gives up at once (NaN)
         unbounded, nan = fun, [math.nan] * len(y0)
@@ -433,7 +442,10 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
         n_steps=int(info["nst"][-1]), nfev=int(info["nfe"][-1]) + extra,
         njev=int(info["nje"][-1]),
         nlu=0, wall_time=_time.perf_counter() - start, max_residual=max_res,
-        stats={**rate_solve_stats(system), "method_used": m.name},
+        stats={**rate_solve_stats(system), "method_used": m.name,
+               **({"output_note": f"{asked} output points asked, {len(t)} given: points "
+                   "closer together than the protocol time resolves are merged"}
+                  if merged else {})},
     )
 
 
