@@ -79,3 +79,22 @@ def test_every_method_merges_the_same_unresolvable_output_points(method):
     assert len(t) < 401 and "401 output points asked" in shear.stats["output_note"]
     assert np.min(np.diff(t)) > 1e3 * np.finfo(float).eps * 1e5
     assert shear.stats["method_used"].split()[0] == method
+
+
+@pytest.mark.parametrize("method", ["RK45", "Radau"])
+def test_the_system_sees_python_float_times(method, monkeypatch):
+    """scipy's RK45 and Radau step in numpy scalars; the system gets Python floats, so that a
+    target ramped in time stays a float (numpy scalars are slower, and turn a division by
+    zero into a warning and a NaN instead of the exception the rate solve catches)."""
+    from gsh_lab.models.element import ElementSystem
+
+    seen = set()
+    real = ElementSystem.rhs
+
+    def recording(self, t, y, fast=True):
+        seen.add(type(t))
+        return real(self, t, y, fast)
+
+    monkeypatch.setattr(ElementSystem, "rhs", recording)
+    run_text(SCENE.format(method=method, rest="1 s"))
+    assert seen == {float}, seen

@@ -559,11 +559,14 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
 
     rhs, jacobian = system.rhs, system.jacobian
 
+    # (float: scipy's RK45 and Radau pass numpy scalars, which would make every quantity
+    # derived from the time -- a ramp's target, a spring's -- a numpy scalar too: slower
+    # arithmetic, and warnings where a division by zero should raise)
     def fun(tau, y):
-        return rhs(t0 + tau, y)
+        return rhs(t0 + float(tau), y)
 
     def jac(tau, y):
-        return jacobian(t0 + tau, y)
+        return jacobian(t0 + float(tau), y)
 
     solver = m.factory(fun, 0.0, y0, t_bound - t0, m.safety * rtol, m.safety * np.asarray(atol),
                        jac if m.uses_jacobian else None)
