@@ -58,7 +58,7 @@ def test_stress_probes_of_one_sample(protocol):
     res = _run(protocol, "--space", "stress", "--size", "5 kPa", "--sample", "b",
                "--directions", 8)
     assert res.exit_code == 0, res.output
-    assert "stress probes of size 5000" in res.output
+    assert "stress probes of size 5 kPa" in res.output  # (with its unit)
     assert "  b:" in res.output and "  a:" not in res.output
 
 

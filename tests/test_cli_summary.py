@@ -169,3 +169,13 @@ def test_summary_plot_draws_a_grid_as_a_heat_map_else_scatter_and_design_plane(
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+
+
+def test_swept_moduli_are_shown_in_gpa_stresses_in_kpa():
+    """A swept B0 (1e9 Pa) reads 2.2564 GPa, not 2.2564e+06 kPa; a stress stays in kPa."""
+    from gsh_lab.result.summary import display_scale
+
+    assert display_scale("parameters.B0", "Pa", [1.2e9, 3e9, float("nan")]) == (1e-9, "GPa")
+    assert display_scale("parameters.B0", "Pa", [2e7]) == (1e-6, "MPa")
+    assert display_scale("samples.d.stress.isotropic", "Pa", [3e5, 9e5]) == (1e-3, "kPa")
+    assert display_scale("peak_q", "Pa") == (1e-3, "kPa")

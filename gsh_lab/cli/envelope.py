@@ -68,7 +68,7 @@ def envelope(protocol, after, samples, directions, space, size, rate, output, pl
     from gsh_lab.errors import InputError
     from gsh_lab.protocol.parse import load_protocol
     from gsh_lab.scene.build import build_scene
-    from gsh_lab.units import parse_quantity, parse_stress_rate
+    from gsh_lab.units import format_quantity, parse_quantity, parse_stress_rate
 
     check_output_path(output, overwrite, "output")
     check_output_path(plot_path, overwrite, "plot")
@@ -106,8 +106,10 @@ def envelope(protocol, after, samples, directions, space, size, rate, output, pl
     unit = "kPa" if space == "strain" else "%"
     scale = 1e-3 if space == "strain" else 1e2
     say = (lambda *a, **k: None) if quiet else click.echo
+    size_shown = (f"{envelopes[0].size:g}" if space == "strain"
+                  else format_quantity(envelopes[0].size, "pressure"))
     say(f"{prot.name}: level {scene.level.name}, {space} probes of size "
-               f"{envelopes[0].size:g}, {directions} directions, "
+               f"{size_shown}, {directions} directions, "
                f"{'initial state' if after is None else 'after stage ' + after}")
     for env in envelopes:
         if not env.ok:

@@ -77,7 +77,9 @@ def validate(protocol, parameter_set, set_values, level):
     click.echo(f"{prot.source}: ok")
     click.echo(f"  parameter set: {scene.params.name} ({scene.params.source})")
     click.echo(f"  model level:   {scene.level.name} -- {scene.level_reason}")
-    click.echo(f"  solver:        {scene.method}, rtol {scene.rtol:g}, atol {scene.atol:g}")
+    shown = ("auto (odeint where a stage's end is known, else LSODA)" if scene.auto_method
+             else scene.method)  # (as run says it)
+    click.echo(f"  solver:        {shown}, rtol {scene.rtol:g}, atol {scene.atol:g}")
     for s in scene.samples:
         sx, sy, sz = (v / 1e3 for v in s.spec.stress)
         click.echo(f"  sample {s.spec.name}: rho/rho_cp {s.x0:.5g}, void ratio "

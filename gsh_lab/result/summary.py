@@ -270,9 +270,18 @@ def open_sweep(path: str | Path) -> Sweep:
 
 # --- display (gsh-lab summary) ---------------------------------------------------------------
 
-def display_scale(column: str, unit: str) -> tuple[float, str]:
-    """Factor and unit a reader wants: stresses in kPa, strains in %, times in ms."""
+def display_scale(column: str, unit: str, values=None) -> tuple[float, str]:
+    """Factor and unit a reader wants: stresses in kPa (a column of moduli -- ``values`` of
+    1e7 Pa and more, e.g. a swept ``B0`` -- in MPa or GPa), strains in %, times in ms."""
     if unit == "Pa":
+        try:
+            peak = float(np.nanmax(np.abs(np.asarray(values, dtype=float))))
+        except (TypeError, ValueError):
+            peak = 0.0
+        if peak >= 1e8:
+            return 1e-9, "GPa"
+        if peak >= 1e7:
+            return 1e-6, "MPa"
         return 1e-3, "kPa"
     if unit == "Pa/s":
         return 1e-3, "kPa/s"
@@ -305,7 +314,8 @@ def format_table(summary: Summary, columns: list[str] | None = None, limit: int 
     shown = ["run_id", "sample", "status", *summary.keys, *metrics]
     heads, formats = [], []
     for c in shown:
-        f, unit = display_scale(c, summary.units.get(c, ""))
+        f, unit = display_scale(c, summary.units.get(c, ""),
+                                summary[c] if summary.units.get(c) == "Pa" else None)
         name = {"run_id": "run", "critical_state_reached": "critical"}.get(c, short_name(c))
         heads.append(f"{name} [{unit}]" if unit else name)
         formats.append(f)

@@ -49,7 +49,7 @@ def plot_summary(sweep: Sweep, metric: str, path: str | Path, dpi: int = 130) ->
     plt = _pyplot()
     table = sweep.summary
     keys = table.keys
-    fm, um = display_scale(metric, table.units.get(metric, ""))
+    fm, um = display_scale(metric, table.units.get(metric, ""), table[metric])
     y = np.asarray(table[metric], dtype=float) * fm
     status = np.asarray(table["status"], dtype=object)
     samples = list(dict.fromkeys(table["sample"]))
@@ -58,7 +58,7 @@ def plot_summary(sweep: Sweep, metric: str, path: str | Path, dpi: int = 130) ->
     scales = _scales(sweep)
     xs = {}
     for k in keys:
-        f, u = display_scale(k, table.units.get(k, ""))
+        f, u = display_scale(k, table.units.get(k, ""), _numeric(table[k]))
         num = _numeric(table[k])
         xs[k] = (num * f if num is not None else None, u)
     numeric = [k for k in keys if xs[k][0] is not None]

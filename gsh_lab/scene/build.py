@@ -849,7 +849,8 @@ def predicted_problems(scene: Scene) -> list[str]:
         if driven and rate and holds_stress(stage) and Ta > 0.0:
             Tc = f0 * rate
             if T0 < FROM_REST_FRACTION * Tc:
-                why = ("the sample starts at rest" if T0 == 0.0 and i == 0
+                why = ("the sample starts with T_g = 0 (at rest on this level: no T_g0)"
+                       if T0 == 0.0 and i == 0
                        else f"T_g starts at about {T0:.2g}, below the T_c ~ {Tc:.2g} of its rate")
                 if sl.forced:
                     fix = "let the level rule choose (no 'level:' / --level): it runs hypoplastic"
