@@ -275,7 +275,9 @@ def display_scale(column: str, unit: str, values=None) -> tuple[float, str]:
     1e7 Pa and more, e.g. a swept ``B0`` -- in MPa or GPa), strains in %, times in ms."""
     if unit == "Pa":
         try:
-            peak = float(np.nanmax(np.abs(np.asarray(values, dtype=float))))
+            finite = np.abs(np.asarray(values, dtype=float))
+            finite = finite[np.isfinite(finite)]
+            peak = float(finite.max()) if finite.size else 0.0
         except (TypeError, ValueError):
             peak = 0.0
         if peak >= 1e8:
