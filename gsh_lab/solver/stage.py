@@ -120,14 +120,8 @@ class StageIntegration:
             y[:, -1] = self.y_end
             return self.grid[1], y
         t = output_times(t0, t1, points, every, log_from)
-        if points and log_from is None and every is None and len(t) < points:
-            self.stats["output_note"] = (
-                f"{points} output points asked, {len(t)} given: the stage lasted "
-                f"{t1 - t0:.3g} s, at the protocol time's resolution")
-        elif points and log_from is not None and len(t) < points:
-            self.stats["output_note"] = (
-                f"{points} output points asked, {len(t)} given: points closer together than "
-                f"the protocol time (about {t0:.3g} s) resolves are merged")
+        if points and every is None and len(t) < points:
+            self.stats["output_note"] = merged_note(points, len(t))
         y = np.atleast_2d(self.solution(t))
         y[:, -1] = self.y_end
         return t, y
@@ -159,6 +153,12 @@ GRID_FAILED_SOLVES = 20
 
 #: output times closer than this many rounding units of the protocol time are one point
 _RESOLUTION_ULPS = 1e3
+
+
+def merged_note(asked: int, given: int) -> str:
+    """A stage's ``output_note`` where :func:`resolvable_index` merged output points."""
+    return (f"{asked} output points asked, {given} given: points closer together than the "
+            "protocol time resolves are merged")
 
 
 def resolvable_index(t: np.ndarray):
@@ -346,10 +346,9 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
     tau = output_times(0.0, t_end - t0, *output, resolve=False)
     t = t0 + tau
     t[-1] = t_end
+    asked = len(t)
     keep = resolvable_index(t)  # (in protocol time, as the stepping loop's outputs)
     tau, t = tau[keep], t[keep]
-    asked = len(output_times(0.0, t_end - t0, *output, resolve=False))
-    merged = len(t) < asked
     fun = getattr(system, "rhs_grid", None) or getattr(system, "rhs_list", system.rhs)
     jac = getattr(system, "jacobian_list", system.jacobian)
     if t0 != 0.0:  # (the first stage, t0 = 0, calls the system directly)
@@ -443,9 +442,7 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
         njev=int(info["nje"][-1]),
         nlu=0, wall_time=_time.perf_counter() - start, max_residual=max_res,
         stats={**rate_solve_stats(system), "method_used": m.name,
-               **({"output_note": f"{asked} output points asked, {len(t)} given: points "
-                   "closer together than the protocol time resolves are merged"}
-                  if merged else {})},
+               **({"output_note": merged_note(asked, len(t))} if len(t) < asked else {})},
     )
 
 
