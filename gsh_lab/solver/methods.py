@@ -45,6 +45,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
 from gsh_lab.solver.stiffness import STABILITY_LIMITS
 
 
@@ -63,6 +65,57 @@ class Method:
     stiffness_limit: float | None = None
 
 
+def _lapack_lu(solver) -> None:
+    """Give scipy's Radau or BDF ``solver`` LAPACK's ``getrf``/``getrs`` directly for its
+    dense LU factorisations and solves.
+
+    They are the routines ``scipy.linalg.lu_factor``/``lu_solve`` call, on the same
+    arrays with the same flags, so the steps are bit for bit those of the stock solver
+    (``tests/test_methods.py``); what is skipped is the wrappers' batching and
+    array-API layer, which cost more than the LAPACK call on a 7 x 7 matrix (about a
+    quarter of a Radau step at tight tolerances, ``benchmarks/bench_lapack_lu.py``).
+    The finiteness checks are kept: a NaN or inf still raises ``ValueError`` (the stage
+    then fails with a stated reason). Sparse Jacobians keep scipy's own routines."""
+    if not callable(getattr(solver, "solve_lu", None)) or not hasattr(solver, "I"):
+        return
+    if not isinstance(solver.I, np.ndarray):  # sparse: scipy's splu
+        return
+    from scipy.linalg import LinAlgWarning
+    from scipy.linalg.lapack import get_lapack_funcs
+
+    real = get_lapack_funcs(("getrf", "getrs"), dtype=np.float64)
+    cplx = get_lapack_funcs(("getrf", "getrs"), dtype=np.complex128)
+    isfinite = np.isfinite
+
+    def lu(A):
+        solver.nlu += 1
+        if not isfinite(A).all():
+            raise ValueError("array must not contain infs or NaNs")
+        getrf = cplx[0] if A.dtype.kind == "c" else real[0]
+        LU, piv, info = getrf(A, overwrite_a=True)
+        if info < 0:
+            raise ValueError(f"illegal value in {-info}th argument of internal getrf")
+        if info > 0:
+            import warnings
+
+            warnings.warn(f"Diagonal number {info} is exactly zero. Singular matrix.",
+                          LinAlgWarning, stacklevel=2)
+        return LU, piv
+
+    def solve_lu(LU_piv, b):
+        LU, piv = LU_piv
+        if not isfinite(b).all():
+            raise ValueError("array must not contain infs or NaNs")
+        getrs = cplx[1] if LU.dtype.kind == "c" or b.dtype.kind == "c" else real[1]
+        x, info = getrs(LU, piv, b, trans=0, overwrite_b=True)
+        if info != 0:
+            raise ValueError(f"illegal value in {-info}th argument of internal getrs")
+        return x
+
+    solver.lu = lu
+    solver.solve_lu = solve_lu
+
+
 def _scipy(name: str):
     def factory(fun, t0, y0, t_bound, rtol, atol, jac):
         from scipy import integrate
@@ -71,7 +124,10 @@ def _scipy(name: str):
         kwargs = {"rtol": rtol, "atol": atol}
         if jac is not None:
             kwargs["jac"] = jac
-        return cls(fun, t0, y0, t_bound, **kwargs)
+        solver = cls(fun, t0, y0, t_bound, **kwargs)
+        if name in ("Radau", "BDF"):
+            _lapack_lu(solver)
+        return solver
 
     return factory
 
