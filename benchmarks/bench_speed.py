@@ -488,6 +488,15 @@ def bench_bench(old: Path, new: Path, repeat: int, quick: bool, tmp: Path, say) 
             proc, wall, cpu = _child(["-m", "gsh_lab", "bench", "-o", str(folder)]
                                      + (["--quick"] if quick else []), tree, tmp)
             out[label].append({"wall": wall, "cpu": cpu, "exit": proc.returncode})
+            if label == "new" and not quick:  # the same work as the old tree's bench
+                folder = tmp / f"bench_new_on_old_work_{r}"
+                scenes = sorted(p.stem for p in (old / "protocols").glob("*.yaml"))
+                proc, wall, cpu = _child(["-c", "from pathlib import Path; "
+                                          "from gsh_lab.bench import run_bench; "
+                                          f"run_bench(Path({str(folder)!r}), "
+                                          f"level_scenes={scenes!r})"], tree, tmp)
+                out.setdefault("new_on_old_work", []).append(
+                    {"wall": wall, "cpu": cpu, "exit": proc.returncode, "scenes": len(scenes)})
     what = "gsh-lab bench --quick" if quick else "gsh-lab bench"
     say(f"## {what}")
     for label in ("old", "new"):
@@ -497,6 +506,13 @@ def bench_bench(old: Path, new: Path, repeat: int, quick: bool, tmp: Path, say) 
     say(f"new/old CPU {_spread([n['cpu'] / o['cpu'] for n, o in zip(out['new'], out['old'])])}, "
         f"wall {_spread([n['wall'] / o['wall'] for n, o in zip(out['new'], out['old'])])}"
         + (" (floor: new under 30 s)" if quick else " (floor <= 0.25)"))
+    if out.get("new_on_old_work"):
+        d = out["new_on_old_work"]
+        say(f"new on the old tree's work (its {d[0]['scenes']} shipped protocols in the "
+            f"model-level chart, where the new tree has more): wall "
+            f"{_spread([x['wall'] for x in d])} s, CPU {_spread([x['cpu'] for x in d])} s, "
+            f"exit codes {[x['exit'] for x in d]}; "
+            f"new/old CPU {_spread([n['cpu'] / o['cpu'] for n, o in zip(d, out['old'])])}")
     return out
 
 

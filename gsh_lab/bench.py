@@ -338,6 +338,7 @@ def stability_map(stiffness=None, methods=None, progress=print, tick=None):
                     ok, nfev, njev, steps, msg = False, 0, 0, 0, f"{type(exc).__name__}: {exc}"
                 wall = time.perf_counter() - t0
                 stopped = ("" if ok else "stiff" if "found the problem stiff" in msg
+                           else "too slow" if "made too little headway" in msg
                            else "step cap" if "step cap" in msg else "other")
                 rows.append({"scene": scene_name, "stiffness": rate, "method": method,
                              "finished": ok, "stopped": stopped, "wall": wall, "solve": solve,
@@ -634,7 +635,8 @@ def plot_stability_map(rows: list[dict], png: Path) -> None:
             x = [r["stiffness"] for r in rs]
             y = [max(r["nfev"], 1) for r in rs]
             line, = ax.loglog(x, y, "o-", label=method)
-            for why, marker in (("stiff", "x"), ("step cap", "+"), ("other", "*")):
+            for why, marker in (("stiff", "x"), ("too slow", "v"), ("step cap", "+"),
+                                ("other", "*")):
                 bad = [(r["stiffness"], max(r["nfev"], 1)) for r in rs
                        if not r["finished"] and r.get("stopped", "step cap") == why]
                 if bad:
@@ -643,12 +645,13 @@ def plot_stability_map(rows: list[dict], png: Path) -> None:
                xlabel="T_g relaxation rate R_T T_g [1/s]", ylabel="nfev")
         ax.grid(True, which="both", alpha=0.3)
     axes[0, 0].legend()
-    fig.suptitle("x: stopped, found stiff (Hairer's test); +: step cap "
-                 f"({STEP_CAP} steps); *: another failure")
+    fig.suptitle("x: stopped, found stiff (Hairer's test); v: stopped, too little headway "
+                 f"(pace check); +: step cap ({STEP_CAP} steps); *: another failure")
     save_figure(fig, png, close=True, dpi=100)
 
 
-def run_bench(out_dir: Path, quick: bool = False, progress=print) -> dict:
+def run_bench(out_dir: Path, quick: bool = False, progress=print,
+              level_scenes: list[str] | None = None) -> dict:
     """Run the benchmarks and write CSV, JSON and PNG files to ``out_dir``.
 
     ``quick``: three tolerances (1e-3, 1e-6, 1e-9) and one repeat in the work-precision
@@ -659,18 +662,22 @@ def run_bench(out_dir: Path, quick: bool = False, progress=print) -> dict:
     ``progress`` starts with how many
     of the points are done, of how many, and an estimate of the time left
     (:class:`gsh_lab.progress.Countdown`).
+
+    ``level_scenes``: the shipped protocols of the model-level chart (default: all, or
+    the two of ``quick``); ``benchmarks/bench_speed.py`` passes an older tree's list to
+    time this tree on the same work.
     """
     global STEP_CAP
     cap = STEP_CAP
     if quick:
         STEP_CAP = min(STEP_CAP, QUICK_STEP_CAP)
     try:
-        return _run_bench(out_dir, quick, progress)
+        return _run_bench(out_dir, quick, progress, level_scenes)
     finally:
         STEP_CAP = cap
 
 
-def _run_bench(out_dir: Path, quick: bool, progress) -> dict:
+def _run_bench(out_dir: Path, quick: bool, progress, level_scenes=None) -> dict:
     from gsh_lab.progress import Countdown
     from gsh_lab.resources import shipped_files
 
@@ -678,7 +685,9 @@ def _run_bench(out_dir: Path, quick: bool, progress) -> dict:
     rtols = (1e-3, 1e-6, 1e-9) if quick else RTOLS
     stiffness = [1e2, 1e4, 1e6] if quick else [1e2, 1e3, 1e4, 1e5, 1e6, 1e7]
     jac_opts = {"methods": ("Radau",), "scenes": ["creep 1e6 /s"]} if quick else {}
-    level_scenes = ["drained_triaxial", "creep"] if quick else list(shipped_files("protocols"))
+    if level_scenes is None:
+        level_scenes = (["drained_triaxial", "creep"] if quick
+                        else list(shipped_files("protocols")))
     total = (len(WORK_SCENES) * len(METHODS) * len(rtols) + 2 * len(stiffness) * len(METHODS)
              + (1 if quick else 2) * (1 if quick else 3) * len(JACOBIAN_MODES)  # jacobian_study
              + len(level_scenes))

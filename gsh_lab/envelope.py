@@ -221,6 +221,7 @@ def probe(scene, kernel, y0, space: str, d_axial: float, d_radial: float, rate: 
                             scene.rtol, scene.atol, list(events),
                             max_steps=scene.protocol.solver.max_steps,
                             stiffness_check=scene.protocol.solver.stiffness_check,
+                            pace_check=scene.protocol.solver.pace_check,
                             stop_message="probe completed",
                             residual_limit=max(1e-3, 10.0 * scene.rtol))
     y1 = integ.y_end

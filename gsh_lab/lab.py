@@ -581,7 +581,7 @@ def _integrate(scene: Scene, stage: StageSpec, system, y, t: float, events: list
     planned = _planned_end(stage, system, y, t, events)
     output = (stage.output.points, stage.output.every, stage.output.log_from)
     kwargs = dict(max_steps=settings.max_steps, stop_message=end_msg,
-                  stiffness_check=settings.stiffness_check,
+                  stiffness_check=settings.stiffness_check, pace_check=settings.pace_check,
                   residual_limit=max(1e-3, 10.0 * scene.rtol), planned=planned, output=output)
     fast = (system.reduced(y) if hasattr(system, "reduced") else reduce_system(system, y)) \
         if settings.fast_path else None

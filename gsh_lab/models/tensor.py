@@ -1084,6 +1084,7 @@ class TensorElement:
             system, y, t, t_bound, method, scene.rtol, scene.atol, events,
             max_steps=scene.protocol.solver.max_steps, stop_message=end_msg,
             stiffness_check=scene.protocol.solver.stiffness_check,
+            pace_check=scene.protocol.solver.pace_check,
             residual_limit=max(1e-3, 10.0 * scene.rtol), planned=planned,
             output=(stage.output.points, stage.output.every, stage.output.log_from),
         )

@@ -111,7 +111,7 @@ def _solver(node, path="solver") -> SolverSpec:
         return SolverSpec()
     node = _mapping(node, path)
     keys = ("method", "rtol", "atol", "max_steps", "constraint_stabilization", "fast_path",
-            "stiffness_check")
+            "stiffness_check", "pace_check")
     _check_keys(node, keys, path)
     method = node.get("method", "auto")
     if not isinstance(method, str):
@@ -139,7 +139,12 @@ def _solver(node, path="solver") -> SolverSpec:
     if not isinstance(stiffness_check, bool):
         raise InputError(f"expected true or false, got {stiffness_check!r}",
                          path=f"{path}.stiffness_check")
-    return SolverSpec(method, rtol, atol, max_steps, kappa, fast_path, stiffness_check)
+    pace_check = node.get("pace_check", True)
+    if not isinstance(pace_check, bool):
+        raise InputError(f"expected true or false, got {pace_check!r}",
+                         path=f"{path}.pace_check")
+    return SolverSpec(method, rtol, atol, max_steps, kappa, fast_path, stiffness_check,
+                      pace_check)
 
 
 def _stress_state(node, path: str, allow_zero: bool = False) -> tuple[float, float, float]:

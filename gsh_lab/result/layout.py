@@ -28,7 +28,7 @@ sample's initial state; SI units (Pa, s).
                                  of the outputs), tolerance_safety, integrator_rtol,
                                  integrator_atol, max_steps, constraint_stabilization,
                                  jacobian, fast_path, stiffness_check (explicit
-                                 methods; docs/protocol.md)
+                                 methods), pace_check (docs/protocol.md)
 /comparison               (only with --compare-levels) attrs: lean_level, rich_level,
                                  wall_ratio, nfev_ratio, note, differences (JSON:
                                  sample, stage, variable, max_abs, max_rel), stages

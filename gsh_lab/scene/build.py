@@ -197,6 +197,7 @@ class Scene:
             "fast_path": s.fast_path,
             "stiffness_check": (s.stiffness_check if METHODS[self.method].stiffness_limit
                                 else "not used (an implicit or stiff method)"),
+            "pace_check": s.pace_check,
         }
 
 

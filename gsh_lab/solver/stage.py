@@ -29,6 +29,7 @@ import numpy as np
 
 from gsh_lab.interrupt import check as check_interrupt
 from gsh_lab.solver.methods import get_method
+from gsh_lab.solver.pace import PaceCheck
 from gsh_lab.solver.stiffness import StiffnessDetector
 
 COMPLETED = "completed"  # reached its duration or an until condition
@@ -273,6 +274,7 @@ def integrate_stage(
     planned: tuple[float, str | None, str] | None = None,
     output: tuple | None = None,
     stiffness_check: bool = True,
+    pace_check: bool = True,
 ) -> StageIntegration:
     """Integrate ``system.rhs`` from ``t0`` to ``t_bound`` or the first event.
 
@@ -289,21 +291,26 @@ def integrate_stage(
     Hairer's test finds the problem stiff (:mod:`gsh_lab.solver.stiffness`) and, its end
     known (``planned``), it would need more steps at its stability-limited step than
     ``max_steps`` leaves; otherwise it goes on and records ``stiffness_note``.
+
+    ``pace_check``: a stepping method's stage whose end is known stops (failed, event
+    ``too_slow``) where, at the pace of its last thousand steps, it would need more than
+    ten times the steps ``max_steps`` leaves (:mod:`gsh_lab.solver.pace`).
     """
     m = get_method(method)
     if m.grid:
         if planned is None:
             integ = integrate_stage(system, y0, t0, t_bound, m.fallback, rtol, atol, events,
                                     max_steps, residual_limit, stop_message,
-                                    stiffness_check=stiffness_check)
+                                    stiffness_check=stiffness_check, pace_check=pace_check)
             integ.stats["method_used"] = (f"{m.fallback} (fallback of {m.name}: the stage's "
                                           "end is not known in advance)")
             return integ
         return _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps,
-                                  residual_limit, planned, output or (None, None, None))
+                                  residual_limit, planned, output or (None, None, None),
+                                  pace_check)
     integ = _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_steps,
                                 residual_limit, stop_message, stiffness_check,
-                                planned[0] if planned is not None else None)
+                                planned[0] if planned is not None else None, pace_check)
     integ.stats.setdefault("method_used", m.name)
     return integ
 
@@ -315,7 +322,7 @@ def _event_values(ev: Event, t, Y) -> np.ndarray:
 
 
 def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residual_limit,
-                       planned, output) -> StageIntegration:
+                       planned, output, pace_check=True) -> StageIntegration:
     """One ``odeint`` call over the output grid; events checked on the grid; on any crossing
     or failure the stage is re-integrated with the fallback stepping method."""
     import warnings
@@ -328,7 +335,8 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
 
     def fallback(why: str) -> StageIntegration:
         integ = _integrate_stepping(system, y0, t0, t_end, get_method(m.fallback), rtol, atol,
-                                    events, max_steps, residual_limit, planned_message)
+                                    events, max_steps, residual_limit, planned_message,
+                                    known_end=t_end, pace_check=pace_check)
         if integ.status == COMPLETED and integ.event is None and planned_event is not None:
             integ.event = planned_event  # ended at the planned crossing (exact in time)
         integ.stats["method_used"] = f"{m.fallback} (fallback of {m.name}: {why})"
@@ -534,7 +542,7 @@ def _dense_maker(solver, late=None):
 
 def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_steps,
                         residual_limit, stop_message, stiffness_check=True,
-                        known_end=None) -> StageIntegration:
+                        known_end=None, pace_check=True) -> StageIntegration:
     """Our stepping loop over a scipy ``OdeSolver`` (events on the dense output).
 
     The solver runs in the stage's own time ``tau = t - t0``: a stage that starts late in a
@@ -578,6 +586,8 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
     stiff = (StiffnessDetector(m.stiffness_limit)
              if stiffness_check and m.stiffness_limit and hasattr(solver, "K") else None)
     stiff_from = None  # (t, |lambda|) where a stage found stiff went on: it can finish
+    pace = (PaceCheck(known_end - t0, max_steps)
+            if pace_check and known_end is not None else None)
     max_res = system.residual(t0, y0)
     y_end = y0.copy()
     while solver.status == "running":
@@ -676,6 +686,18 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
                            "its step cap leaves: use odeint, LSODA or Radau (or raise "
                            "solver.max_steps, or solver: {stiffness_check: false})")
                 break
+        slow = pace.after_step(t_new, n_steps) if pace is not None else None
+        if slow is not None:
+            need, dt_last, dt_prev = slow
+            status, fired = FAILED, "too_slow"
+            message = (f"{m.name} made too little headway to finish the stage: at t = "
+                       f"{t0 + t_new:.6g} s its last {pace.every} steps covered {dt_last:.3g} s "
+                       f"(the {pace.every} before, {dt_prev:.3g} s); at that pace the "
+                       f"remaining {known_end - t0 - t_new:.3g} s need about {need:.3g} steps, "
+                       f"more than {pace.factor:g} times the {max_steps - n_steps} its step cap "
+                       "leaves: try another method (or raise solver.max_steps, or solver: "
+                       "{pace_check: false})")
+            break
         if n_steps >= max_steps:
             status, message = (FAILED, f"step cap of {max_steps} steps reached at "
                                f"t = {t0 + t_new:.6g} s")
