@@ -196,3 +196,39 @@ def general_params():
     from gsh_lab.material.parameters import load_parameter_set
 
     return load_parameter_set("I")
+
+
+def test_rhs_grid_gives_up_after_failed_rate_solves_in_a_row():
+    """The fast path's grid right-hand side guards its own delegations to the general
+    system (the stage driver does not wrap it): once GRID_FAILED_SOLVES of them in a row
+    fail to solve the rates, it returns NaN, so odeint stops at once; one that solves in
+    between resets the count. The Newton counters it reports are the general system's."""
+    from gsh_lab.solver.stage import GRID_FAILED_SOLVES
+
+    general, fast, y0 = _systems()
+    assert fast.grid_guards_failed_solves
+    y4 = fast.reduce(y0)
+    assert np.all(np.isfinite(fast.rhs_grid(0.0, y4)))
+
+    def invalid(*args):
+        raise ZeroDivisionError
+
+    fast._rhs = {-1: invalid, 1: invalid}  # no closed-form branch: every call delegates
+    solve = general.rhs
+    fails = [True]
+
+    def failing(t, y):
+        out = solve(t, y)
+        if fails[0]:
+            general.newton_failures += 1  # as a rate solve that did not converge
+        return out
+
+    general.rhs = failing
+    outs = [fast.rhs_grid(0.0, y4) for _ in range(GRID_FAILED_SOLVES + 1)]
+    assert all(np.all(np.isfinite(o)) for o in outs)
+    assert np.all(np.isnan(fast.rhs_grid(0.0, y4)))  # given up
+    assert fast.newton_failures == general.newton_failures == GRID_FAILED_SOLVES + 1
+    fast._grid_failed = 0
+    for k in range(3 * GRID_FAILED_SOLVES):  # a success every tenth call: never given up
+        fails[0] = k % 10 != 9
+        assert np.all(np.isfinite(fast.rhs_grid(0.0, y4)))

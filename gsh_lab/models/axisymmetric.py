@@ -50,6 +50,7 @@ import numpy as np
 
 from gsh_lab.models._axisymmetric_generated import build
 from gsh_lab.models.element import STRAIN_RATE, STRESS, ElementSystem
+from gsh_lab.solver.stage import GRID_FAILED_SOLVES
 
 #: relative asymmetry of the state above which the fast path is not used
 SYMMETRY_TOLERANCE = 1e-10
@@ -118,10 +119,26 @@ class AxisymmetricSystem:
         self.x0, self.xb, self.conv = k.x0, k.xb, k.convexity
         self.x_lp = (9.0 * k.xb + 11.0) / 20.0  # rho_lp / rho_cp, as in principal.common_events
         self.ab0, self.a_alpha = k.ab0, k.a_alpha
-        self.newton_failures = 0
-        self.newton_iterations = 0  # no Newton iteration on this path
         self.grid_calls = 0  # right-hand sides evaluated by a grid method (rhs_grid)
+        self._grid_failed = 0  # failed rate solves in a row on rhs_grid's general path
         self.converged = True
+
+    #: rhs_grid gives up on failed rate solves itself (``_integrate_on_grid`` need not wrap
+    #: it): only its delegations to the general system can fail
+    grid_guards_failed_solves = True
+
+    @property
+    def newton_failures(self) -> int:
+        """Newton's method runs only on the states delegated to the general system."""
+        return self.general.newton_failures
+
+    @property
+    def newton_iterations(self) -> int:
+        return self.general.newton_iterations
+
+    @property
+    def newton_fallbacks(self) -> int:
+        return self.general.newton_fallbacks
 
     # -- state mapping ---------------------------------------------------
     @staticmethod
@@ -187,10 +204,20 @@ class AxisymmetricSystem:
         try:  # the common case inline: the current branch is consistent
             f, delta = self._rhs[s](ea, er, ua, ur)
             if s * delta >= 0.0:
+                if self._grid_failed:
+                    self._grid_failed = 0
                 return f
         except self._INVALID:
             pass
-        return self.rhs_list(t, y)
+        # the other branch, or the general system: after GRID_FAILED_SOLVES failed rate
+        # solves in a row, NaN (the stepping loop then stops the stage with its reason), as
+        # stage._integrate_on_grid does for the other systems
+        if self._grid_failed > GRID_FAILED_SOLVES:
+            return _NAN4
+        before = self.general.newton_failures
+        out = self.rhs_list(t, y)
+        self._grid_failed = self._grid_failed + 1 if self.general.newton_failures > before else 0
+        return out
 
     def jacobian(self, t, y):
         """Exact (symbolic) Jacobian of :meth:`rhs` on the current branch."""
