@@ -368,9 +368,10 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
         def jac(tau_, y_):
             return jac_t(t0 + tau_, y_)
     fails0 = getattr(system, "newton_failures", None)
-    if fails0 is not None and not getattr(system, "grid_guards_failed_solves", False):  # rates that no solve finds: give up at once (NaN), and let the
-        # stepping loop stop the stage with its reason -- a state without rates had odeint
-        # call the failing solve thousands of times first (4752 for one step, 4.9 s)
+    if fails0 is not None and not getattr(system, "grid_guards_failed_solves", False):
+        # rates that no solve finds: give up at once (NaN), and let the stepping loop stop
+        # the stage with its reason -- a state without rates had odeint call the failing
+        # solve thousands of times first (4752 for one step, 4.9 s)
         solvable, nan_rates, in_a_row = fun, [math.nan] * len(y0), [0]
 
         def fun(t_, y_):  # (failures in a row, not a stray one at a trial state)
