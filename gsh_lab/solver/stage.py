@@ -360,36 +360,33 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
     fun = getattr(system, "rhs_grid", None) or getattr(system, "rhs_list", system.rhs)
     jac = getattr(system, "jacobian_list", system.jacobian)
     if t0 != 0.0:  # (the first stage, t0 = 0, calls the system directly)
-        fun_t, jac_t = fun, jac
-
-        def fun(tau_, y_):
-            return fun_t(t0 + tau_, y_)
+        jac_t = jac
 
         def jac(tau_, y_):
             return jac_t(t0 + tau_, y_)
-    fails0 = getattr(system, "newton_failures", None)
-    if fails0 is not None and not getattr(system, "grid_guards_failed_solves", False):
-        # rates that no solve finds: give up at once (NaN), and let the stepping loop stop
-        # the stage with its reason -- a state without rates had odeint call the failing
-        # solve thousands of times first (4752 for one step, 4.9 s)
-        solvable, nan_rates, in_a_row = fun, [math.nan] * len(y0), [0]
-
-        def fun(t_, y_):  # (failures in a row, not a stray one at a trial state)
-            if in_a_row[0] > GRID_FAILED_SOLVES:
-                return nan_rates
-            before = system.newton_failures
-            out = solvable(t_, y_)
-            in_a_row[0] = in_a_row[0] + 1 if system.newton_failures > before else 0
-            return out
+    # rates that no solve finds: give up at once (NaN), and let the stepping loop stop the
+    # stage with its reason -- a state without rates had odeint call the failing solve
+    # thousands of times first (4752 for one step, 4.9 s); counted in a row, not a stray
+    # failure at a trial state
+    guard = (getattr(system, "newton_failures", None) is not None
+             and not getattr(system, "grid_guards_failed_solves", False))
+    # past a bound the stage breaks down: odeint gives up at once (NaN)
     bounds = [ev.bound for ev in events if ev.bound is not None]
-    if bounds:  # past a bound the stage breaks down: odeint gives up at once (NaN)
-        unbounded, nan = fun, [math.nan] * len(y0)
+    if t0 != 0.0 or guard or bounds:  # one wrapper for all three (a call costs ~0.5 us)
+        base, nan, in_a_row = fun, [math.nan] * len(y0), [0]
 
-        def fun(t_, y_):
+        def fun(tau_, y_):
             for i, limit in bounds:
                 if y_[i] >= limit:
                     return nan
-            return unbounded(t_, y_)
+            if not guard:
+                return base(t0 + tau_, y_)
+            if in_a_row[0] > GRID_FAILED_SOLVES:
+                return nan
+            before = system.newton_failures
+            out = base(t0 + tau_, y_)
+            in_a_row[0] = in_a_row[0] + 1 if system.newton_failures > before else 0
+            return out
     h0, extra = 0.0, 0
     if len(tau) > 2 and tau[1] - tau[0] < 1e-3 * (tau[-1] - tau[0]):
         # LSODA bounds its first step by the first output interval; where that is much
