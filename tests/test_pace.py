@@ -105,3 +105,10 @@ def test_a_pace_check_that_is_not_a_boolean_is_refused():
     text = _stiff_triaxial_text(1e6, "RK45").replace("max_steps: 20000}", "pace_check: 1}")
     with pytest.raises(InputError, match=r"solver\.pace_check: expected true or false"):
         parse_protocol_text(text, "slow.yaml")
+
+
+def test_at_the_step_cap_the_cap_speaks():
+    """A block end that falls on the cap itself leaves no steps to compare with: the check
+    says nothing there, and the stepping loop reports the cap as before."""
+    check = PaceCheck(1e3, 2000)
+    assert _first_stop(check, 1e-3 * np.arange(1, 2001))[0] is None

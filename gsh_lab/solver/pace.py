@@ -59,8 +59,8 @@ class PaceCheck:
         self.marks: list[tuple[int, float]] = [(0, 0.0)]  # (steps, stage time) at block ends
 
     def after_step(self, tau: float, n_steps: int):
-        if n_steps < self.marks[-1][0] + self.every:
-            return None
+        if n_steps < self.marks[-1][0] + self.every or n_steps >= self.max_steps:
+            return None  # (at the cap the cap speaks: no steps are left to compare with)
         self.marks.append((n_steps, tau))
         if len(self.marks) < 3:
             return None
