@@ -7,7 +7,7 @@ each of the two methods and ``rtol`` 1e-6 and 1e-10, the two variants run altern
 ``--rounds`` times each, in this process; the figure is the CPU time of the best run of
 each. The script also checks that both give the same outputs and counters, bit for bit.
 
-    python benchmarks/bench_lapack_lu.py [--rounds 3] [-o FILE]
+    python benchmarks/bench_lapack_lu.py [--rounds 3] [--scenes a,b] [-o FILE]
 
 Machines are shared and noisy: quote the ratios of one run, not absolute times.
 """
@@ -48,6 +48,8 @@ def _same(a, b) -> bool:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--scenes", default=",".join(WORK_SCENES),
+                    help="comma-separated work-precision scenes (default: all)")
     ap.add_argument("-o", "--output", type=Path)
     args = ap.parse_args(argv)
     lines = [f"bench_lapack_lu: {args.rounds} alternated rounds, CPU time, best of each"]
@@ -56,7 +58,9 @@ def main(argv=None) -> int:
     lines.append(header)
     print(lines[0], header, sep="\n", flush=True)
     ratios, total = [], [0.0, 0.0]
-    for name in WORK_SCENES:
+    for name in [n.strip() for n in args.scenes.split(",") if n.strip()]:
+        if name not in WORK_SCENES:
+            ap.error(f"unknown scene {name!r}; known: {', '.join(WORK_SCENES)}")
         for method in ("Radau", "BDF"):
             for rtol in (1e-6, 1e-10):
                 _once(name, method, rtol, True)  # warm-up

@@ -33,3 +33,12 @@ def test_bench_sweep_ab_pairs_two_versions(tmp_path):
     out = _script("bench_sweep_ab.py", "--sweep", str(sweep), "--pairs", "1",
                   "--a-set", "MAX_CHUNK=25", cwd=tmp_path)
     assert "1 pairs" in out and "B / A: median" in out and "MAX_CHUNK=25" in out
+
+
+def test_bench_lapack_lu_compares_bit_for_bit(tmp_path):
+    out = _script("bench_lapack_lu.py", "--rounds", "1", "--scenes", "approach_3b6",
+                  cwd=tmp_path)
+    rows = [line for line in out.splitlines() if line.startswith("approach_3b6")]
+    assert len(rows) == 4  # Radau and BDF at two tolerances
+    assert all(line.endswith("yes") for line in rows), out
+    assert "all together: lapack/stock" in out
