@@ -41,7 +41,7 @@ def _once(name: str, method: str, rtol: float, hook: bool):
 
 def _same(a, b) -> bool:
     return all(x.stats.get("nfev") == y.stats.get("nfev") and x.stats.get("nlu") == y.stats.get(
-        "nlu") and all(np.array_equal(x.data[k], y.data[k]) for k in x.data)
+        "nlu") and all(np.array_equal(x.data[k], y.data[k], equal_nan=True) for k in x.data)
         for x, y in zip(a, b, strict=True))
 
 

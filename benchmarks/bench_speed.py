@@ -488,7 +488,7 @@ def bench_bench(old: Path, new: Path, repeat: int, quick: bool, tmp: Path, say) 
             proc, wall, cpu = _child(["-m", "gsh_lab", "bench", "-o", str(folder)]
                                      + (["--quick"] if quick else []), tree, tmp)
             out[label].append({"wall": wall, "cpu": cpu, "exit": proc.returncode})
-            if label == "new" and not quick:  # the same work as the old tree's bench
+            if label == "new" and not quick:  # the level chart on the old tree's protocol names
                 folder = tmp / f"bench_new_on_old_work_{r}"
                 scenes = sorted(p.stem for p in (old / "protocols").glob("*.yaml"))
                 proc, wall, cpu = _child(["-c", "from pathlib import Path; "
@@ -508,8 +508,8 @@ def bench_bench(old: Path, new: Path, repeat: int, quick: bool, tmp: Path, say) 
         + (" (floor: new under 30 s)" if quick else " (floor <= 0.25)"))
     if out.get("new_on_old_work"):
         d = out["new_on_old_work"]
-        say(f"new on the old tree's work (its {d[0]['scenes']} shipped protocols in the "
-            f"model-level chart, where the new tree has more): wall "
+        say(f"new with the model-level chart on the old tree's {d[0]['scenes']} protocol names "
+            "(the new tree's versions of them; the new tree ships more): wall "
             f"{_spread([x['wall'] for x in d])} s, CPU {_spread([x['cpu'] for x in d])} s, "
             f"exit codes {[x['exit'] for x in d]}; "
             f"new/old CPU {_spread([n['cpu'] / o['cpu'] for n, o in zip(d, out['old'])])}")

@@ -201,8 +201,9 @@ def general_params():
 def test_rhs_grid_gives_up_after_failed_rate_solves_in_a_row():
     """The fast path's grid right-hand side guards its own delegations to the general
     system (the stage driver does not wrap it): once GRID_FAILED_SOLVES of them in a row
-    fail to solve the rates, it returns NaN, so odeint stops at once; one that solves in
-    between resets the count. The Newton counters it reports are the general system's."""
+    fail to solve the rates, it returns NaN from then on, even where the closed form would
+    solve, so odeint stops at once; a solve in between, by the general system or in closed
+    form, resets the count. The Newton counters it reports are the general system's."""
     from gsh_lab.solver.stage import GRID_FAILED_SOLVES
 
     general, fast, y0 = _systems()
@@ -213,6 +214,7 @@ def test_rhs_grid_gives_up_after_failed_rate_solves_in_a_row():
     def invalid(*args):
         raise ZeroDivisionError
 
+    closed = fast._rhs
     fast._rhs = {-1: invalid, 1: invalid}  # no closed-form branch: every call delegates
     solve = general.rhs
     fails = [True]
@@ -228,7 +230,14 @@ def test_rhs_grid_gives_up_after_failed_rate_solves_in_a_row():
     assert all(np.all(np.isfinite(o)) for o in outs)
     assert np.all(np.isnan(fast.rhs_grid(0.0, y4)))  # given up
     assert fast.newton_failures == general.newton_failures == GRID_FAILED_SOLVES + 1
+    fast._rhs = closed
+    assert np.all(np.isnan(fast.rhs_grid(0.0, y4)))  # given up for good, closed form or not
+    fast._rhs = {-1: invalid, 1: invalid}
     fast._grid_failed = 0
-    for k in range(3 * GRID_FAILED_SOLVES):  # a success every tenth call: never given up
+    for k in range(3 * GRID_FAILED_SOLVES):  # a general solve every tenth call: goes on
         fails[0] = k % 10 != 9
+        assert np.all(np.isfinite(fast.rhs_grid(0.0, y4)))
+    fast._grid_failed, fails[0] = 0, True
+    for k in range(3 * GRID_FAILED_SOLVES):  # a closed-form solve every tenth call: goes on
+        fast._rhs = closed if k % 10 == 9 else {-1: invalid, 1: invalid}
         assert np.all(np.isfinite(fast.rhs_grid(0.0, y4)))

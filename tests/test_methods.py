@@ -40,7 +40,8 @@ def test_lapack_lu_takes_the_stock_steps_bit_for_bit(name, jac):
     stock = cls(_robertson, 0.0, np.array([1.0, 0.0, 0.0]), 1e5, **kw)
     fast = cls(_robertson, 0.0, np.array([1.0, 0.0, 0.0]), 1e5, **kw)
     _lapack_lu(fast)
-    assert fast.solve_lu is not stock.solve_lu
+    assert "_lapack_lu" in fast.lu.__qualname__ and "_lapack_lu" in fast.solve_lu.__qualname__
+    assert "_lapack_lu" not in stock.lu.__qualname__
     t_s, y_s = _walk(stock)
     t_f, y_f = _walk(fast)
     assert stock.status == fast.status == "finished"
@@ -56,7 +57,15 @@ def test_registry_solvers_give_the_stock_results_on_a_scene(method, monkeypatch)
     """A whole work-precision scene (creep with gamma0, relaxational level) through the
     registry, with and without the LAPACK hook: identical outputs and counters."""
     text_fn, _ = WORK_SCENES["creep_gamma0_3b10"]
+    hooked = []
+
+    def spy(solver):
+        _lapack_lu(solver)
+        hooked.append(solver.solve_lu.__qualname__)
+
+    monkeypatch.setattr(methods, "_lapack_lu", spy)
     _, fast = _run(text_fn(1e-8, method))
+    assert hooked and all("_lapack_lu" in q for q in hooked)  # the registry's solvers use it
     monkeypatch.setattr(methods, "_lapack_lu", lambda solver: None)
     _, stock = _run(text_fn(1e-8, method))
     for a, b in zip(fast.samples[0].stages, stock.samples[0].stages, strict=True):
@@ -71,6 +80,7 @@ def test_registry_solvers_give_the_stock_results_on_a_scene(method, monkeypatch)
 def test_lapack_lu_refuses_non_finite_input(name):
     solver = METHODS[name].factory(lambda t, y: -y, 0.0, np.array([1.0, 2.0]), 1.0,
                                    1e-6, 1e-9, None)
+    assert "_lapack_lu" in solver.lu.__qualname__
     with pytest.raises(ValueError, match="infs or NaNs"):
         solver.lu(np.array([[1.0, np.nan], [0.0, 1.0]]))
     LU = solver.lu(np.array([[2.0, 0.0], [0.0, 4.0]]))

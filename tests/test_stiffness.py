@@ -75,11 +75,9 @@ def test_a_stiff_relaxational_stage_stops_with_the_reason(method, tmp_path):
 
 
 def test_the_test_can_be_turned_off_and_implicit_methods_ignore_it():
-    """stiffness_check: false (and the pace check off) -- the explicit method crawls on to the
-    step cap; LSODA on the same stage finishes, and the file says the check does not apply
-    to it."""
-    (st,) = run_scene(_scene("RK45", ", stiffness_check: false, pace_check: false")
-                      ).samples[0].stages
+    """stiffness_check: false -- the explicit method crawls on to the step cap; LSODA on the
+    same stage finishes, and the file says the check does not apply to it."""
+    (st,) = run_scene(_scene("RK45", ", stiffness_check: false")).samples[0].stages
     assert st.status == "failed" and st.stats["n_steps"] == 3000
     assert "step cap of 3000 steps" in st.message and "stiffness_lambda" not in st.stats
     scene = _scene("LSODA")

@@ -194,6 +194,8 @@ class AxisymmetricSystem:
         until the end of its grid; with NaN it gives up at once and the stage driver
         re-integrates with the stepping loop, which locates the breakdown."""
         self.grid_calls += 1
+        if self._grid_failed > GRID_FAILED_SOLVES:  # given up: NaN for the rest of the call
+            return _NAN4
         ea, er, ua, ur = y.tolist()
         D = -(ua + 2.0 * ur)
         x = self.x0 * math.exp(-(ea + 2.0 * er))
@@ -210,10 +212,8 @@ class AxisymmetricSystem:
         except self._INVALID:
             pass
         # the other branch, or the general system: after GRID_FAILED_SOLVES failed rate
-        # solves in a row, NaN (the stepping loop then stops the stage with its reason), as
-        # stage._integrate_on_grid does for the other systems
-        if self._grid_failed > GRID_FAILED_SOLVES:
-            return _NAN4
+        # solves in a row, NaN from then on (odeint gives up, and the stepping loop stops the
+        # stage with its reason), as stage._integrate_on_grid does for the other systems
         before = self.general.newton_failures
         out = self.rhs_list(t, y)
         self._grid_failed = self._grid_failed + 1 if self.general.newton_failures > before else 0

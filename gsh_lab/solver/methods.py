@@ -63,6 +63,9 @@ class Method:
     #: h |lambda| of the stability boundary for the stiffness test (explicit methods;
     #: :mod:`gsh_lab.solver.stiffness`), None: not tested
     stiffness_limit: float | None = None
+    #: LU decompositions ``nlu`` counts per factorisation of the iteration matrix (Radau: a
+    #: real and a complex one), for the pace check (:mod:`gsh_lab.solver.pace`)
+    lu_per_factorisation: int = 1
 
 
 def _lapack_lu(solver) -> None:
@@ -140,7 +143,7 @@ METHODS: dict[str, Method] = {
         Method("LSODA", "scipy LSODA: Adams/BDF switching (ODEPACK)", True, True,
                _scipy("LSODA"), safety=0.1),
         Method("Radau", "scipy Radau IIA, order 5, implicit", True, True, _scipy("Radau"),
-               safety=0.5),
+               safety=0.5, lu_per_factorisation=2),
         Method("BDF", "scipy BDF, variable order 1-5, implicit", True, True, _scipy("BDF"),
                safety=0.03),
         Method("RK45", "scipy Dormand-Prince 5(4), explicit", False, False, _scipy("RK45"),

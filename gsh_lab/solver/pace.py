@@ -1,36 +1,41 @@
-"""The pace check: a stage that cannot reach its end within its step cap stops early.
+"""The pace check: an implicit method whose Newton iterations fail at every step stops
+early where it cannot reach the stage's end within its step cap.
 
-A stepping method can fall into a pace at which the stage will not end: an implicit method
-whose Newton iterations fail at every step size but tiny ones (a Jacobian that does not
-match the right-hand side), or any method in a region where its steps have collapsed. It
-does not fail: it takes steps until ``max_steps`` and then says only that the cap was
-reached, after minutes. The stiffness test (:mod:`gsh_lab.solver.stiffness`) covers the
-explicit methods on stiff problems; this check covers every stepping method, on any
-cause, by the arithmetic of the step cap alone.
+An implicit method (Radau, BDF, LSODA) whose Jacobian does not match the right-hand side
+-- a difference Jacobian at a step of rounding size, say -- does not fail: its Newton
+iterations fail at all but tiny steps, it re-evaluates the Jacobian and refactorises at
+every step, and it crawls on until ``max_steps``, to say only that the cap was reached,
+after minutes (Radau on the bench's isochoric triaxial: 20 000 steps, 20 s, 13.7 s of the
+stage's 500 s). The stiffness test (:mod:`gsh_lab.solver.stiffness`) is the counterpart for
+the explicit methods.
 
-Rule. Where the stage's end ``t_end`` is known in advance, after every ``every`` accepted
-steps (from the second block on), with ``dt_last`` and ``dt_prev`` the stage time the last
-two blocks of ``every`` steps covered:
+Rule. Where the stage's end ``t_end`` is known exactly in advance (its duration, or an
+``until`` crossing of time or of a driven strain, and no other ``until`` condition), after
+every ``every`` accepted steps from the second block on:
 
-* the pace is steady or slowing: ``dt_last <= growth * dt_prev`` (the steps are not growing
-  block on block, as they do on a decay or after a transient), and
-* at that pace the rest of the stage needs ``need = (t_end - t) / dt_last * every`` steps,
-  more than ``factor`` times the steps its cap leaves.
+* **evidence** -- over the last block the method re-evaluated its Jacobian at
+  ``jacobian_share`` (90 %) of its steps or more, *and* factorised its iteration matrix more
+  than once per step (step sizes cut after failed Newton iterations): its steps are held by
+  failing Newton iterations, not by the error estimate. A method whose Newton iterations
+  converge never shows both, whatever its step sizes do;
+* **projection** -- with ``dt_last`` and ``dt_prev`` the stage time the last two blocks
+  covered and ``g = dt_last/dt_prev``, the blocks the rest of the stage needs if the pace
+  keeps growing by ``g`` per block (``(t_end - t)/dt_last`` at ``g <= 1``) exceed ``factor``
+  (10) times the blocks its cap leaves.
 
 Then the stage stops (failed, event ``too_slow``) with the figures; otherwise it goes on.
-With ``growth = 1.5`` and ``factor = 10`` a stage is stopped only where its steps would
-have to grow more than tenfold later in the stage, without having grown by half over the
-last block, to finish within the cap. On steps that grow geometrically, as on a decay
-(step sizes growing by a tenth of a per cent per step or more), a block covers e times
-the time of the one before or more, and the rule does not apply. A protocol turns it off with
-``solver: {pace_check: false}``.
+At the cap itself the cap's own message stands. A protocol turns it off with ``solver:
+{pace_check: false}``.
 
 Contract: :meth:`PaceCheck.after_step` is called after every accepted, recorded step with
-the stage time reached and the steps taken; it returns None, or ``(need, dt_last,
-dt_prev)`` when the stage should stop. It does no work between block ends.
+the stage time reached, the steps taken and the solver's ``njev`` and ``nlu``; it returns
+None, or ``(need, dt_last, dt_prev, jacobian_share, factorisations_per_step)`` when the
+stage should stop. It does no work between block ends.
 """
 
 from __future__ import annotations
+
+import math
 
 
 class PaceCheck:
@@ -39,38 +44,53 @@ class PaceCheck:
     Parameters
     ----------
     tau_end : float
-        The stage time [s] of the stage's known end.
+        The stage time [s] of the stage's exactly known end.
     max_steps : int
         The stage's step cap.
+    lu_per_factorisation : int
+        LU decompositions the method counts per factorisation of its iteration matrix
+        (Radau: 2, a real and a complex one; BDF and LSODA: 1).
     every : int
         Steps per block.
-    growth : float
-        A block covering more than ``growth`` times the time of the one before counts as
-        growing: no stop.
+    jacobian_share : float
+        Jacobian evaluations per step, over a block, from which the Newton iterations count
+        as failing (with more than one factorisation per step).
     factor : float
         The stage stops only where it would need more than ``factor`` times the steps its
         cap leaves.
     """
 
-    def __init__(self, tau_end: float, max_steps: int, every: int = 1000,
-                 growth: float = 1.5, factor: float = 10.0):
+    def __init__(self, tau_end: float, max_steps: int, lu_per_factorisation: int = 1,
+                 every: int = 1000, jacobian_share: float = 0.9, factor: float = 10.0):
         self.tau_end, self.max_steps = tau_end, max_steps
-        self.every, self.growth, self.factor = every, growth, factor
-        self.marks: list[tuple[int, float]] = [(0, 0.0)]  # (steps, stage time) at block ends
+        self.lus = lu_per_factorisation
+        self.every, self.jacobian_share, self.factor = every, jacobian_share, factor
+        #: (steps, stage time, njev, nlu) at the block ends
+        self.marks: list[tuple[int, float, int, int]] = [(0, 0.0, 0, 0)]
 
-    def after_step(self, tau: float, n_steps: int):
+    def after_step(self, tau: float, n_steps: int, njev: int, nlu: int):
         if n_steps < self.marks[-1][0] + self.every or n_steps >= self.max_steps:
             return None  # (at the cap the cap speaks: no steps are left to compare with)
-        self.marks.append((n_steps, tau))
+        self.marks.append((n_steps, tau, njev, nlu))
         if len(self.marks) < 3:
             return None
-        (n0, t0), (n1, t1), (n2, t2) = self.marks[-3:]
+        (n0, t0, _, _), (n1, t1, j1, l1), (n2, t2, j2, l2) = self.marks[-3:]
+        steps = n2 - n1
+        share = (j2 - j1) / steps
+        per_step = (l2 - l1) / self.lus / steps
+        if share < self.jacobian_share or per_step <= 1.0:
+            return None  # the Newton iterations converge: the steps are the error estimate's
         # the stage time per `every` steps over the last two blocks
         dt_prev = (t1 - t0) / (n1 - n0) * self.every
-        dt_last = (t2 - t1) / (n2 - n1) * self.every
-        if dt_last <= 0.0 or dt_last > self.growth * dt_prev:
+        dt_last = (t2 - t1) / steps * self.every
+        if dt_last <= 0.0:
             return None
-        need = (self.tau_end - tau) / dt_last * self.every
+        rest = (self.tau_end - tau) / dt_last  # blocks at the last block's pace
+        g = dt_last / dt_prev if dt_prev > 0.0 else math.inf
+        if g > 1.0:  # growing: the blocks if the pace keeps growing by g per block
+            rest = (math.log1p(rest * (g - 1.0) / g) / math.log(g) if math.isfinite(g)
+                    else 1.0)
+        need = rest * self.every
         if need > self.factor * (self.max_steps - n_steps):
-            return need, dt_last, dt_prev
+            return need, dt_last, dt_prev, share, per_step
         return None

@@ -292,9 +292,14 @@ def integrate_stage(
     known (``planned``), it would need more steps at its stability-limited step than
     ``max_steps`` leaves; otherwise it goes on and records ``stiffness_note``.
 
-    ``pace_check``: a stepping method's stage whose end is known stops (failed, event
-    ``too_slow``) where, at the pace of its last thousand steps, it would need more than
-    ten times the steps ``max_steps`` leaves (:mod:`gsh_lab.solver.pace`).
+    ``pace_check``: an implicit method's stage whose end is known exactly stops (failed,
+    event ``too_slow``) where its Newton iterations fail at nearly every step and, at the
+    pace of its last thousand steps, it would need more than ten times the steps
+    ``max_steps`` leaves (:mod:`gsh_lab.solver.pace`).
+
+    The end ``planned`` gives the stiffness test and the pace check their projection only
+    where it is exact: where another ``until`` condition could end the stage earlier, both
+    go on (the stiffness test then only notes what it found).
     """
     m = get_method(method)
     if m.grid:
@@ -310,9 +315,17 @@ def integrate_stage(
                                   pace_check)
     integ = _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_steps,
                                 residual_limit, stop_message, stiffness_check,
-                                planned[0] if planned is not None else None, pace_check)
+                                _exact_end(planned, events), pace_check)
     integ.stats.setdefault("method_used", m.name)
     return integ
+
+
+def _exact_end(planned, events) -> float | None:
+    """The planned end's time where it is exact: no ``until`` event but the planned one
+    can end the stage earlier (breakdowns aside)."""
+    if planned is None or any(ev.kind == "until" and ev.name != planned[1] for ev in events):
+        return None
+    return planned[0]
 
 
 def _event_values(ev: Event, t, Y) -> np.ndarray:
@@ -336,7 +349,8 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
     def fallback(why: str) -> StageIntegration:
         integ = _integrate_stepping(system, y0, t0, t_end, get_method(m.fallback), rtol, atol,
                                     events, max_steps, residual_limit, planned_message,
-                                    known_end=t_end, pace_check=pace_check)
+                                    known_end=_exact_end(planned, events),
+                                    pace_check=pace_check)
         if integ.status == COMPLETED and integ.event is None and planned_event is not None:
             integ.event = planned_event  # ended at the planned crossing (exact in time)
         integ.stats["method_used"] = f"{m.fallback} (fallback of {m.name}: {why})"
@@ -584,8 +598,8 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
     stiff = (StiffnessDetector(m.stiffness_limit)
              if stiffness_check and m.stiffness_limit and hasattr(solver, "K") else None)
     stiff_from = None  # (t, |lambda|) where a stage found stiff went on: it can finish
-    pace = (PaceCheck(known_end - t0, max_steps)
-            if pace_check and known_end is not None else None)
+    pace = (PaceCheck(known_end - t0, max_steps, m.lu_per_factorisation)
+            if pace_check and known_end is not None and m.uses_jacobian else None)
     max_res = system.residual(t0, y0)
     y_end = y0.copy()
     while solver.status == "running":
@@ -684,17 +698,21 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
                            "its step cap leaves: use odeint, LSODA or Radau (or raise "
                            "solver.max_steps, or solver: {stiffness_check: false})")
                 break
-        slow = pace.after_step(t_new, n_steps) if pace is not None else None
+        slow = (pace.after_step(t_new, n_steps, solver.njev, solver.nlu) if pace is not None
+                else None)
         if slow is not None:
-            need, dt_last, dt_prev = slow
+            need, dt_last, dt_prev, share, per_step = slow
             status, fired = FAILED, "too_slow"
-            message = (f"{m.name} made too little headway to finish the stage: at t = "
-                       f"{t0 + t_new:.6g} s its last {pace.every} steps covered {dt_last:.3g} s "
-                       f"(the {pace.every} before, {dt_prev:.3g} s); at that pace the "
-                       f"remaining {known_end - t0 - t_new:.3g} s need about {need:.3g} steps, "
-                       f"more than {pace.factor:g} times the {max_steps - n_steps} its step cap "
-                       "leaves: try another method (or raise solver.max_steps, or solver: "
-                       "{pace_check: false})")
+            message = (f"{m.name} made too little headway to finish the stage: its Newton "
+                       f"iterations failed at nearly every step (over the last {pace.every} "
+                       f"steps it re-evaluated the Jacobian at {100 * share:.0f} % of them and "
+                       f"factorised {per_step:.2g} times per step), and at t = {t0 + t_new:.6g}"
+                       f" s those steps covered {dt_last:.3g} s (the {pace.every} before, "
+                       f"{dt_prev:.3g} s); at that pace the remaining "
+                       f"{known_end - t0 - t_new:.3g} s need about {need:.3g} steps, more than "
+                       f"{pace.factor:g} times the {max_steps - n_steps} its step cap leaves: "
+                       "the Jacobian may not match the equations; try another method (or raise "
+                       "solver.max_steps, or solver: {pace_check: false})")
             break
         if n_steps >= max_steps:
             status, message = (FAILED, f"step cap of {max_steps} steps reached at "
