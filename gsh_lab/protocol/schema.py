@@ -36,9 +36,9 @@ class SolverSpec:
     #: stop an explicit method's stage when Hairer's test finds the problem stiff
     #: (gsh_lab.solver.stiffness)
     stiffness_check: bool = True
-    #: stop a stepping method's stage that, at the pace of its last thousand steps, could
-    #: not reach its known end within ten times the steps its cap leaves
-    #: (gsh_lab.solver.pace)
+    #: stop a Radau stage whose Newton iterations fail at every step and whose pace has
+    #: collapsed, where it could not reach its exactly known end within ten times the steps
+    #: its cap leaves (gsh_lab.solver.pace)
     pace_check: bool = True
 
 

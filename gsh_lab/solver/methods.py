@@ -66,6 +66,9 @@ class Method:
     #: LU decompositions ``nlu`` counts per factorisation of the iteration matrix (Radau: a
     #: real and a complex one), for the pace check (:mod:`gsh_lab.solver.pace`)
     lu_per_factorisation: int = 1
+    #: whether failing Newton iterations show in ``njev``/``nlu`` (Radau re-evaluates its
+    #: Jacobian after every slowly converging step): the pace check runs only then
+    newton_evidence: bool = False
 
 
 def _lapack_lu(solver) -> None:
@@ -143,7 +146,7 @@ METHODS: dict[str, Method] = {
         Method("LSODA", "scipy LSODA: Adams/BDF switching (ODEPACK)", True, True,
                _scipy("LSODA"), safety=0.1),
         Method("Radau", "scipy Radau IIA, order 5, implicit", True, True, _scipy("Radau"),
-               safety=0.5, lu_per_factorisation=2),
+               safety=0.5, lu_per_factorisation=2, newton_evidence=True),
         Method("BDF", "scipy BDF, variable order 1-5, implicit", True, True, _scipy("BDF"),
                safety=0.03),
         Method("RK45", "scipy Dormand-Prince 5(4), explicit", False, False, _scipy("RK45"),

@@ -292,10 +292,10 @@ def integrate_stage(
     known (``planned``), it would need more steps at its stability-limited step than
     ``max_steps`` leaves; otherwise it goes on and records ``stiffness_note``.
 
-    ``pace_check``: an implicit method's stage whose end is known exactly stops (failed,
-    event ``too_slow``) where its Newton iterations fail at nearly every step and, at the
-    pace of its last thousand steps, it would need more than ten times the steps
-    ``max_steps`` leaves (:mod:`gsh_lab.solver.pace`).
+    ``pace_check``: a Radau stage whose end is known exactly stops (failed, event
+    ``too_slow``) where its Newton iterations fail at nearly every step, its pace has
+    collapsed, and at that pace it would need more than ten times the steps ``max_steps``
+    leaves (:mod:`gsh_lab.solver.pace`).
 
     The end ``planned`` gives the stiffness test and the pace check their projection only
     where it is exact: where another ``until`` condition could end the stage earlier, both
@@ -599,7 +599,7 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
              if stiffness_check and m.stiffness_limit and hasattr(solver, "K") else None)
     stiff_from = None  # (t, |lambda|) where a stage found stiff went on: it can finish
     pace = (PaceCheck(known_end - t0, max_steps, m.lu_per_factorisation)
-            if pace_check and known_end is not None and m.uses_jacobian else None)
+            if pace_check and known_end is not None and m.newton_evidence else None)
     max_res = system.residual(t0, y0)
     y_end = y0.copy()
     while solver.status == "running":
@@ -701,14 +701,14 @@ def _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_step
         slow = (pace.after_step(t_new, n_steps, solver.njev, solver.nlu) if pace is not None
                 else None)
         if slow is not None:
-            need, dt_last, dt_prev, share, per_step = slow
+            need, dt_last, dt_fastest, share, per_step = slow
             status, fired = FAILED, "too_slow"
             message = (f"{m.name} made too little headway to finish the stage: its Newton "
                        f"iterations failed at nearly every step (over the last {pace.every} "
                        f"steps it re-evaluated the Jacobian at {100 * share:.0f} % of them and "
                        f"factorised {per_step:.2g} times per step), and at t = {t0 + t_new:.6g}"
-                       f" s those steps covered {dt_last:.3g} s (the {pace.every} before, "
-                       f"{dt_prev:.3g} s); at that pace the remaining "
+                       f" s those steps covered {dt_last:.3g} s (its fastest {pace.every} "
+                       f"steps, {dt_fastest:.3g} s); at that pace the remaining "
                        f"{known_end - t0 - t_new:.3g} s need about {need:.3g} steps, more than "
                        f"{pace.factor:g} times the {max_steps - n_steps} its step cap leaves: "
                        "the Jacobian may not match the equations; try another method (or raise "
