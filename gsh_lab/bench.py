@@ -664,8 +664,9 @@ def run_bench(out_dir: Path, quick: bool = False, progress=print,
     (:class:`gsh_lab.progress.Countdown`).
 
     ``level_scenes``: the shipped protocols of the model-level chart (default: all, or
-    the two of ``quick``); ``benchmarks/bench_speed.py`` passes an older tree's list to
-    time this tree on the same work.
+    the two of ``quick``); ``benchmarks/bench_speed.py`` passes an older tree's protocol
+    names (this tree's versions of them are run: nearer the older bench's work, not the
+    same).
     """
     global STEP_CAP
     cap = STEP_CAP
