@@ -69,6 +69,7 @@ from gsh_lab.solver.stage import (
     SKIPPED,
     STOPPED,
     Event,
+    exact_end,
     integrate_stage,
     numerical_reason,
 )
@@ -589,7 +590,7 @@ def _integrate(scene: Scene, stage: StageSpec, system, y, t: float, events: list
         method = scene.method
         if scene.auto_method and METHODS[method].grid and (
                 planned is None or not hasattr(system, "batch_breakdown")
-                or not _all_until_planned(stage, planned, events)):
+                or exact_end(planned, events) is None):
             method = METHODS[method].fallback  # an end not known in advance: stepping
         if METHODS[method].grid and hasattr(system, "batch_breakdown"):
             events = batched_events(system, t, y, events)
@@ -636,14 +637,6 @@ def _integrate(scene: Scene, stage: StageSpec, system, y, t: float, events: list
     integ.stats["jacobian"] = fast.jacobian_kind
     integ.fast_system = fast  # outputs are collected vectorised (see _collect)
     return integ
-
-
-def _all_until_planned(stage: StageSpec, planned, events: list[Event]) -> bool:
-    """Is every ``until`` condition of the stage the planned end's (time or a driven strain,
-    :func:`_planned_end`)? Otherwise one could end the stage earlier at a time not known in
-    advance, and the stepping loop, which locates it per step, is the cheaper way."""
-    names = {ev.name for ev in events if ev.kind == "until"}
-    return not stage.until or names == {planned[1]}
 
 
 def _one_evaluation(system, ev: Event) -> Event:

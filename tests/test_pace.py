@@ -20,7 +20,7 @@ from gsh_lab.protocol.parse import parse_protocol_text
 from gsh_lab.result.hdf5 import write_result
 from gsh_lab.scene.build import build_scene
 from gsh_lab.solver.pace import PaceCheck
-from gsh_lab.solver.stage import Event, _exact_end
+from gsh_lab.solver.stage import Event, exact_end
 
 FAILING = (1.0, 2.5)  # Jacobians and factorisations per step of failing Newton iterations
 CONVERGING = (0.1, 0.5)
@@ -149,18 +149,18 @@ def test_at_the_step_cap_the_cap_speaks():
     assert _first_stop(PaceCheck(1e3, 2000), _collapsed(n=2000))[0] is None
 
 
-def test_only_an_exact_end_is_projected():
+def test_only_anexact_end_is_projected():
     """The planned end is exact where no other until condition can end the stage earlier:
     a duration with an until on q is an upper bound only (the check and the stiffness test's
     projection then stay off); breakdowns do not count."""
     until_q = Event("until_q", lambda t, y: 0.0, 1, "until", "q reached")
     until_eps = Event("until_eps_a", lambda t, y: 0.0, 1, "until", "eps_a reached")
     breakdown = Event("Delta_vanished", lambda t, y: 1.0, -1, "breakdown", "Delta = 0")
-    assert _exact_end((10.0, None, "duration"), [breakdown]) == 10.0
-    assert _exact_end((10.0, None, "duration"), [breakdown, until_q]) is None
-    assert _exact_end((5.0, "until_eps_a", "eps"), [until_eps, breakdown]) == 5.0
-    assert _exact_end((5.0, "until_eps_a", "eps"), [until_eps, until_q]) is None
-    assert _exact_end(None, [breakdown]) is None
+    assert exact_end((10.0, None, "duration"), [breakdown]) == 10.0
+    assert exact_end((10.0, None, "duration"), [breakdown, until_q]) is None
+    assert exact_end((5.0, "until_eps_a", "eps"), [until_eps, breakdown]) == 5.0
+    assert exact_end((5.0, "until_eps_a", "eps"), [until_eps, until_q]) is None
+    assert exact_end(None, [breakdown]) is None
 
 
 def _scene(method, extra=""):

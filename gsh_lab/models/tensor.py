@@ -1063,7 +1063,7 @@ class TensorElement:
     def integrate(self, stage, system, y, t, events):
         from gsh_lab.models.controls import MAX_STAGE_DURATION, batched_events
         from gsh_lab.solver.methods import METHODS
-        from gsh_lab.solver.stage import integrate_stage
+        from gsh_lab.solver.stage import exact_end, integrate_stage
 
         scene = self.scene
         if stage.duration is not None:
@@ -1072,9 +1072,8 @@ class TensorElement:
             t_bound, end_msg = t + MAX_STAGE_DURATION, "reached the time bound"
         method, why = scene.method, None
         planned = planned_end(stage, system, y, t, events)
-        if METHODS[method].grid and (planned is None or not system.on_generated_path()
-                                     or any(ev.kind == "until" and ev.name != planned[1]
-                                            for ev in events)):
+        if METHODS[method].grid and (exact_end(planned, events) is None
+                                     or not system.on_generated_path()):
             method, why = METHODS[method].fallback, (
                 f"{METHODS[scene.method].fallback} (fallback of {scene.method}: the stage's "
                 "end is not known in advance, or it is not simple shear)")

@@ -42,6 +42,7 @@ tolerance units: LSODA 15, BDF 56, DOP853 6.5, RK45 4.1, Radau 1.2.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -102,8 +103,6 @@ def _lapack_lu(solver) -> None:
         if info < 0:
             raise ValueError(f"illegal value in {-info}th argument of internal getrf")
         if info > 0:
-            import warnings
-
             warnings.warn(f"Diagonal number {info} is exactly zero. Singular matrix.",
                           LinAlgWarning, stacklevel=2)
         return LU, piv

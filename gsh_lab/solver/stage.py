@@ -315,14 +315,16 @@ def integrate_stage(
                                   pace_check)
     integ = _integrate_stepping(system, y0, t0, t_bound, m, rtol, atol, events, max_steps,
                                 residual_limit, stop_message, stiffness_check,
-                                _exact_end(planned, events), pace_check)
+                                exact_end(planned, events), pace_check)
     integ.stats.setdefault("method_used", m.name)
     return integ
 
 
-def _exact_end(planned, events) -> float | None:
+def exact_end(planned, events) -> float | None:
     """The planned end's time where it is exact: no ``until`` event but the planned one
-    can end the stage earlier (breakdowns aside)."""
+    can end the stage earlier (breakdowns aside). Otherwise the end is an upper bound: the
+    stiffness test and the pace check do not project to it, and an automatic grid method
+    gives way to the stepping loop, which locates such an event per step."""
     if planned is None or any(ev.kind == "until" and ev.name != planned[1] for ev in events):
         return None
     return planned[0]
@@ -349,7 +351,7 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
     def fallback(why: str) -> StageIntegration:
         integ = _integrate_stepping(system, y0, t0, t_end, get_method(m.fallback), rtol, atol,
                                     events, max_steps, residual_limit, planned_message,
-                                    known_end=_exact_end(planned, events),
+                                    known_end=exact_end(planned, events),
                                     pace_check=pace_check)
         if integ.status == COMPLETED and integ.event is None and planned_event is not None:
             integ.event = planned_event  # ended at the planned crossing (exact in time)
