@@ -124,6 +124,13 @@ def batched_events(system, t: float, y, events: list) -> list:
     from dataclasses import replace
 
     names = system.BREAKDOWN_NAMES
+    last = [None, None, None]  # (t, Y, values): every breakdown function from one evaluation
+
+    def breakdown(t_, Y, name):
+        if last[1] is not Y or last[0] is not t_:
+            last[:] = [t_, Y, system.batch_breakdown(t_, Y)]
+        return last[2][name]
+
     out = []
     for ev in events:
         if ev.name == "stress_target_singular":
@@ -131,7 +138,7 @@ def batched_events(system, t: float, y, events: list) -> list:
             ev = replace(ev, batch=lambda t_, Y, d0=d0: system.batch_control_determinant(t_, Y)
                          / d0 - SINGULAR_STIFFNESS_RATIO)
         elif ev.kind == "breakdown" and ev.name in names:
-            ev = replace(ev, batch=lambda t_, Y, n=ev.name: system.batch_breakdown(t_, Y)[n])
+            ev = replace(ev, batch=lambda t_, Y, n=ev.name: breakdown(t_, Y, n))
         out.append(ev)
     return out
 

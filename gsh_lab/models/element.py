@@ -20,9 +20,15 @@ The right-hand side the solvers call is generated (:mod:`gsh_lab.models._rates_g
 ``tools/generate_element_rates.py``: the stress rate's structure, the stage's closed-form
 solve as a callback, then ``dy/dt``) wherever the state lies in the physical domain; the
 kernel's hand-written equations (with their floors) remain the reference and the path
-elsewhere. One rate solve per checked state (:meth:`ElementSystem.at`) serves the checks
-after a step (rates, residual, control determinant) and the outputs there; on an output
-grid the checks, events and outputs are vectorised (:meth:`ElementSystem.batch_at`,
+elsewhere. An axisymmetric stage of the relaxational level with ``T_alpha = 0`` (the radial
+components held alike, the axial one strain-rate driven, held or behind a spring) takes a
+shorter generated form at axisymmetric states (:meth:`ElementSystem._axisymmetric_fast`,
+``tools/generate_axisymmetric_rates.py``; ``solver.fast_path`` switches it off with the
+hypoplastic fast path).
+
+One rate solve per checked state (:meth:`ElementSystem.at`) serves the checks after a step
+(rates, residual, control determinant) and the outputs there; on an output grid the checks,
+events and outputs are vectorised (:meth:`ElementSystem.batch_at`,
 :meth:`ElementSystem.collect_batch`; :mod:`gsh_lab.models.outputs`).
 
 The Jacobian handed to implicit solvers (:meth:`ElementSystem.jacobian`) is
@@ -245,6 +251,7 @@ class ElementSystem:
         self._at_last = None  # (t, y, evaluation) of the last state checked (at)
         self._state_last = None  # (y, state(y), y object) of the last state_at
         self.fast_calls = 0  # right-hand sides on the generated path
+        self.axisymmetric_calls = 0  # ... of them on its axisymmetric form (_axisymmetric_fast)
         self._last_closed = False  # was the last rate solve the closed-form one?
         self._viscous_closure = None  # the closed-form solve of _closed_viscous, when built
         self.closed_solves = 0  # rate solves in closed form
@@ -980,6 +987,60 @@ class ElementSystem:
                 return rates(t, y, closure, _ydot=False)
 
             self._solve_only = solve_only
+            axisymmetric = self._axisymmetric_fast(fast)
+            if axisymmetric is not None:
+                return axisymmetric
+        return fast
+
+    def _axisymmetric_fast(self, general):
+        """The generated right-hand side of an axisymmetric stage
+        (:mod:`gsh_lab.models._axisymmetric_rates_generated`, from ``tools/
+        generate_axisymmetric_rates.py``): the radial components ``xx``, ``yy`` hold the same
+        stress target (held or ramped alike), the axial one is strain-rate driven,
+        stress-held or behind a spring, no drift correction; at an axisymmetric state (to
+        :data:`gsh_lab.models.axisymmetric.SYMMETRY_TOLERANCE` of its largest strain) the
+        two held radial rows are one, solved here in closed form (a division, or a 2 x 2
+        solve with the axial row), about half the arithmetic of the general generated
+        right-hand side ``general``, which takes every other state (and the states the
+        axisymmetric one returns None at: outside the physical domain, a vanishing
+        determinant). None where it does not apply: another control, another level or
+        variant (``T_alpha > 0``: the solve is quadratic there), or ``fast_path`` off."""
+        if not self.fast_path or self._general or self.kappa != 0.0:
+            return None
+        radial_x, radial_y, axial = self.drives
+        if (radial_x.kind != STRESS or radial_y.kind != STRESS or radial_x.weights is not None
+                or radial_y.weights is not None or axial.weights is not None
+                or radial_x.target != radial_y.target or radial_x.rate != radial_y.rate
+                or axial.kind not in (STRAIN_RATE, STRESS, SPRING)
+                or getattr(self.kernel, "pull", 0.0)):
+            return None
+        make = getattr(self.kernel, "axisymmetric_rates_function", None)
+        functions = make(self.Ta2) if make is not None else None
+        if functions is None:
+            return None
+        from gsh_lab.models.axisymmetric import SYMMETRY_TOLERANCE as tol
+
+        strain, held = functions
+        if axial.kind == STRAIN_RATE:  # the radial row alone
+            rates, args = strain, (self._v_known[2], self._goal_rates[0])
+        else:  # the axial row held too (a spring's: d sigma_a/dt - K v_a = K v_device)
+            rates = held
+            args = (self._goal_rates[0], self._goal_rates[2],
+                    axial.stiffness if axial.kind == SPRING else 0.0)
+
+        def fast(t, y):
+            e1, u1 = y[0], y[3]
+            if not (e1 == y[1] and u1 == y[4]):  # (exactly, on the whole, but after a Newton
+                # correction with pivoting: then to the tolerance of its largest strain)
+                size = max(abs(e1), abs(y[2]), abs(u1), abs(y[5])) or 1.0
+                if abs(e1 - y[1]) > tol * size or abs(u1 - y[4]) > tol * size:
+                    return general(t, y)
+            out = rates(t, y, *args)
+            if out is None:
+                return general(t, y)
+            self.axisymmetric_calls += 1
+            return out
+
         return fast
 
     def rhs_list(self, t, y):

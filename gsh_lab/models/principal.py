@@ -89,6 +89,22 @@ class ElementKernel(Kernel):
                 self.generated_constants(Ta2), **extra)
         return cache[key]
 
+    def axisymmetric_rates_function(self, Ta2: float = 0.0):
+        """``rates(t, y, solve)`` of :mod:`gsh_lab.models._axisymmetric_rates_generated` over
+        this kernel's constants and the stage's ``T_a^2`` (cached per ``T_a``): the right-hand
+        side of an axisymmetric stage, the radial components held alike
+        (:meth:`gsh_lab.models.element.ElementSystem._build_fast`); None where none is
+        generated (every level but the relaxational one with ``T_alpha = 0``)."""
+        name = self.rates_variant()
+        if name not in AXISYMMETRIC_RATES_VARIANTS:
+            return None
+        cache = self.__dict__.setdefault("_axisymmetric_rates", {})
+        key = float(Ta2)
+        if key not in cache:
+            cache[key] = build_generated("gsh_lab.models._axisymmetric_rates_generated",
+                                         f"build_{name}", self.generated_constants(Ta2))
+        return cache[key]
+
     def in_generated_domain(self, y, Ta2: float = 0.0) -> bool:
         """Is ``y`` inside the domain the generated partials describe (no floor of
         :func:`density_and_stiffness` or :func:`elastic_strain` active)?"""
@@ -96,6 +112,8 @@ class ElementKernel(Kernel):
         return 1.0 - x >= R_MIN and x - self.xb >= R_MIN and -(y[3] + y[4] + y[5]) >= D_MIN
 
 _E = math.e
+#: the variants with an axisymmetric right-hand side (tools/generate_axisymmetric_rates.py)
+AXISYMMETRIC_RATES_VARIANTS = ("relaxational_a0_t0", "relaxational_a1_t0")
 R_MIN = 1e-12  # floor of r and (x - x_bar) when evaluating outside the density window
 D_MIN = 1e-15  # floor of Delta when evaluating outside the elastic domain
 
@@ -103,13 +121,18 @@ D_MIN = 1e-15  # floor of Delta when evaluating outside the elastic domain
 def generated_partials(kernel, Ta2: float) -> dict:
     """The generated functions of :mod:`gsh_lab.models._element_generated` built over the
     constants of ``kernel`` (:meth:`ElementKernel.generated_constants`) and the stage's
-    ``T_a^2``; a dict by variant name."""
-    from gsh_lab.models import _element_generated as gen
+    ``T_a^2``; a dict by variant name (built once per kernel and ``T_a``, as
+    :meth:`ElementKernel.rates_functions`: every stage of a sample shares them)."""
+    cache = kernel.__dict__.setdefault("_generated_partials", {})
+    key = float(Ta2)
+    if key not in cache:
+        from gsh_lab.models import _element_generated as gen
 
-    code = gen.build.__code__
-    consts = kernel.generated_constants(Ta2)
-    return gen.build(*(float(consts.get(name, 0.0))
-                       for name in code.co_varnames[:code.co_argcount] if name[0] != "_"))
+        code = gen.build.__code__
+        consts = kernel.generated_constants(Ta2)
+        cache[key] = gen.build(*(float(consts.get(name, 0.0)) for name in
+                                 code.co_varnames[:code.co_argcount] if name[0] != "_"))
+    return cache[key]
 
 
 _BUILDERS: dict = {}

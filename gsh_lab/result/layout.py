@@ -59,7 +59,8 @@ sample's initial state; SI units (Pa, s).
            (largest relative deviation of a held stress), t_start, t_end,
            stress_controlled (JSON), rate_solves_closed and newton_fallbacks
            (held-stress rate solves in closed form, and by Newton's method as the
-           fallback), newton_iterations, newton_failures, T_a,
+           fallback), rate_solves_axisymmetric (of the closed ones, those of the
+           axisymmetric right-hand side), newton_iterations, newton_failures, T_a,
            shear (JSON: the simple-shear control, or null), outputs (JSON: the
            stage's output groups, e.g. ["waves"]), method_used (the method
            that ran the stage, and why if it was a fallback), jacobian (its kind),

@@ -207,9 +207,12 @@ class GridSolution:
 
 def rate_solve_stats(system) -> dict:
     """How a stage's held stresses were solved: in closed form (``rate_solves_closed``, see
-    :mod:`gsh_lab.models.rates`), by Newton's method as the fallback (``newton_fallbacks``,
-    its ``newton_iterations`` and the solves that did not converge, ``newton_failures``)."""
+    :mod:`gsh_lab.models.rates`; ``rate_solves_axisymmetric`` of them by the axisymmetric
+    right-hand side, :meth:`gsh_lab.models.element.ElementSystem._axisymmetric_fast`), by
+    Newton's method as the fallback (``newton_fallbacks``, its ``newton_iterations`` and the
+    solves that did not converge, ``newton_failures``)."""
     return {"rate_solves_closed": getattr(system, "closed_solves", 0),
+            "rate_solves_axisymmetric": getattr(system, "axisymmetric_calls", 0),
             "newton_fallbacks": getattr(system, "newton_fallbacks", 0),
             "newton_failures": getattr(system, "newton_failures", 0),
             "newton_iterations": getattr(system, "newton_iterations", 0)}
