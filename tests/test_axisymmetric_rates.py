@@ -165,3 +165,33 @@ def test_soft_spring_scene_agrees_with_the_general_path():
             err = scaled_error(x, ref, rtol=1e-5, atol=1e-6 * scale[name])
             assert err.max() < 1.0, (a.spec.name, name, err.max())
     assert used > 0.9 * sum(s.stats["nfev"] for s in on.samples[0].stages)
+
+
+def test_grid_rhs_bounds_guard_and_the_general_path():
+    """The grid method's lean right-hand side: the bounds give NaN, the failed-solve count of
+    the stage driver's wrapper is reset by a success and its give-up kept, asymmetric states
+    go to the wrapper, and its ``dy/dt`` is the axisymmetric one."""
+    from gsh_lab.solver.stage import GRID_FAILED_SOLVES
+
+    axi, general, y0 = _systems(_scene(AXIAL["strain_rate"]))
+    calls, in_a_row = [], [3]
+
+    def generic(tau, y):
+        calls.append(tau)
+        return general.rhs_list(10.0 + tau, y)
+
+    rhs = axi.grid_rhs(10.0, [(6, 1e-2)], generic, in_a_row)
+    y = _states(y0, n=1)[0]
+    assert rhs(0.5, y) == axi.rhs_list(10.5, y) and in_a_row == [0] and not calls
+    assert axi._v_at == (10.5, y.tobytes(), True)  # the Jacobian reuses these rates
+    hot = y.copy()
+    hot[6] = 2e-2  # past the bound
+    assert all(np.isnan(rhs(0.5, hot)))
+    asym = y.copy()
+    asym[3] *= 1.0 + 1e-6
+    assert rhs(0.25, asym) == general.rhs_list(10.25, asym) and calls == [0.25]
+    in_a_row[0] = GRID_FAILED_SOLVES + 1
+    assert all(np.isnan(rhs(0.5, y)))
+    # where the axisymmetric form does not apply there is no such function
+    other, _, _ = _systems(_scene(AXIAL["strain_rate"], T_alpha="1e-6"))
+    assert other.grid_rhs(0.0, [], generic, [0]) is None

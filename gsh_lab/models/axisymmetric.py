@@ -325,8 +325,10 @@ class AxisymmetricSystem:
     def breakdown_values(self, y) -> dict[str, float]:
         """:meth:`batch_breakdown` at one reduced state (floats; kept for the next call at the
         same state: the stage's events are evaluated one after the other)."""
-        key = tuple(float(a) for a in y)
         last = self._breakdown_last
+        if last is not None and last[2] is y:  # the same state object (the stage's events)
+            return last[1]
+        key = tuple(float(a) for a in y)
         if last is not None and last[0] == key:
             return last[1]
         ea, er, ua, ur = key
@@ -347,7 +349,7 @@ class AxisymmetricSystem:
             "tension": float(tension.real) if isinstance(tension, complex) else tension,
             "yield_surface": D * self.conv - _SQRT15 * abs(0.6666666666666666 * (ua - ur)),
         }
-        self._breakdown_last = (key, out)
+        self._breakdown_last = (key, out, y)
         return out
 
     def batch_breakdown(self, Y) -> dict[str, np.ndarray]:
@@ -401,16 +403,11 @@ class AxisymmetricSystem:
                 "convexity_margin": 1.0 - u_s / (D * k.convexity),
             }
 
-        def diag(a, b):  # (n, 3, 3) with a on xx, yy and b on zz
-            m = np.zeros((len(a), 3, 3))
+        tensors = np.zeros((4, len(t), 3, 3))  # (n, 3, 3) each, a on xx, yy and b on zz
+        for m, a, b in zip(tensors, (e_r, sr, 0.0 - ur, 0.0 - v_r), (e_a, sa, 0.0 - ua, 0.0 - v_a)):
             m[:, 0, 0] = m[:, 1, 1] = a
             m[:, 2, 2] = b
-            return m
-
-        out["strain"] = diag(e_r, e_a)
-        out["stress"] = diag(sr, sa)
-        out["elastic_strain"] = diag(0.0 - ur, 0.0 - ua)
-        out["strain_rate"] = diag(0.0 - v_r, 0.0 - v_a)
+        out["strain"], out["stress"], out["elastic_strain"], out["strain_rate"] = tensors
         return out
 
 

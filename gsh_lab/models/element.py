@@ -252,6 +252,7 @@ class ElementSystem:
         self._state_last = None  # (y, state(y), y object) of the last state_at
         self.fast_calls = 0  # right-hand sides on the generated path
         self.axisymmetric_calls = 0  # ... of them on its axisymmetric form (_axisymmetric_fast)
+        self._axisymmetric = None  # (generated function, its arguments) of that form
         self._last_closed = False  # was the last rate solve the closed-form one?
         self._viscous_closure = None  # the closed-form solve of _closed_viscous, when built
         self.closed_solves = 0  # rate solves in closed form
@@ -1027,6 +1028,7 @@ class ElementSystem:
             rates = held
             args = (self._goal_rates[0], self._goal_rates[2],
                     axial.stiffness if axial.kind == SPRING else 0.0)
+        self._axisymmetric = (rates, args)  # (for grid_rhs)
 
         def fast(t, y):
             e1, u1 = y[0], y[3]
@@ -1042,6 +1044,54 @@ class ElementSystem:
             return out
 
         return fast
+
+    def grid_rhs(self, t0, bounds, generic, in_a_row):
+        """A grid method's right-hand side in stage time ``tau = t - t0`` where the stage has
+        the axisymmetric form (:meth:`_axisymmetric_fast`), else None: one function for the
+        common case -- the breakdown ``bounds`` (``(i, limit)``: NaN at ``y_i >= limit``), the
+        axisymmetric generated solve with the bookkeeping of :meth:`rhs_list` -- instead of
+        three nested ones; every other state goes to ``generic`` (the stage driver's wrapper
+        of :meth:`rhs_list`: the failed-solve guard, whose count of failures in a row,
+        ``in_a_row[0]``, a success here resets and whose give-up it keeps)."""
+        if not self._fast_built:
+            self._fast = self._build_fast()
+        if getattr(self, "_axisymmetric", None) is None:
+            return None
+        from gsh_lab.models.axisymmetric import SYMMETRY_TOLERANCE as tol
+        from gsh_lab.solver.stage import GRID_FAILED_SOLVES
+
+        rates, args = self._axisymmetric
+        nan = [math.nan] * 7
+
+        def rhs(tau, y):
+            yl = y.tolist()
+            for i, limit in bounds:
+                if yl[i] >= limit:
+                    return nan
+            if in_a_row[0] > GRID_FAILED_SOLVES:  # given up: NaN for the rest of the call
+                return nan
+            e1, u1 = yl[0], yl[3]
+            if e1 == yl[1] and u1 == yl[4] or (
+                    abs(e1 - yl[1]) <= tol * (size := max(abs(e1), abs(yl[2]), abs(u1),
+                                                          abs(yl[5])) or 1.0)
+                    and abs(u1 - yl[4]) <= tol * size):
+                t = t0 + tau
+                try:
+                    out = rates(t, yl, *args)
+                except (OverflowError, ZeroDivisionError, ValueError, TypeError):
+                    out = None
+                if out is not None:  # (as rhs_list does after its generated path)
+                    self.fast_calls += 1
+                    self.closed_solves += 1
+                    self.axisymmetric_calls += 1
+                    self._v_cache = out[:3]
+                    self._v_at = (t, y.tobytes(), True)
+                    self.converged = True
+                    in_a_row[0] = 0
+                    return out
+            return generic(tau, y)
+
+        return rhs
 
     def rhs_list(self, t, y):
         """:meth:`rhs` as a list (for ``odeint``): on the generated path where it applies."""

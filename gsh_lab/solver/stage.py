@@ -154,6 +154,7 @@ GRID_FAILED_SOLVES = 20
 
 #: output times closer than this many rounding units of the protocol time are one point
 _RESOLUTION_ULPS = 1e3
+_EPS = float(np.finfo(float).eps)
 
 
 def merged_note(asked: int, given: int) -> str:
@@ -170,8 +171,8 @@ def resolvable_index(t: np.ndarray):
     rounding noise; the end is kept. A slice (every point) where all resolve."""
     if len(t) < 3:
         return slice(None)
-    tres = _RESOLUTION_ULPS * np.finfo(float).eps * max(abs(t[0]), abs(t[-1]), 1.0)
-    if np.min(np.diff(t)) > tres:
+    tres = _RESOLUTION_ULPS * _EPS * max(abs(float(t[0])), abs(float(t[-1])), 1.0)
+    if (t[1:] - t[:-1]).min() > tres:
         return slice(None)
     keep = [0]
     for k in range(1, len(t)):
@@ -406,6 +407,9 @@ def _integrate_on_grid(system, y0, t0, m, rtol, atol, events, max_steps, residua
             out = base(t0 + tau_, y_)
             in_a_row[0] = in_a_row[0] + 1 if system.newton_failures > before else 0
             return out
+
+        if guard and hasattr(system, "grid_rhs"):  # the system's own lean common case
+            fun = system.grid_rhs(t0, bounds, fun, in_a_row) or fun
     h0, extra = 0.0, 0
     if len(tau) > 2 and tau[1] - tau[0] < 1e-3 * (tau[-1] - tau[0]):
         # LSODA bounds its first step by the first output interval; where that is much
