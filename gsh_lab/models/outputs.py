@@ -84,9 +84,18 @@ def principal_outputs(system, params, t, y, st, v, arrays: bool = False) -> dict
         out["viscous_pressure"] = -k.z * eta1T * vll
     if arrays:  # every output its own array (aliases would be written twice the same)
         n = len(np.atleast_1d(x))
-        out = {name: np.array(np.broadcast_to(val, (n,)), dtype=float)
-               for name, val in out.items()}
+        out = {name: _own_array(val, n) for name, val in out.items()}
     return out
+
+
+def _own_array(val, n: int) -> np.ndarray:
+    """``val`` as a new float array of shape ``(n,)`` (a copy; a scalar repeated): what
+    ``np.array(np.broadcast_to(val, (n,)), dtype=float)`` gives, without its cost (about
+    5 us a call, some 30 calls a stage) where ``val`` already has that shape."""
+    a = np.asarray(val, dtype=float)
+    if a.shape == (n,):
+        return a.copy() if a is val else a
+    return np.array(np.broadcast_to(a, (n,)), dtype=float)
 
 
 def tensor_outputs(system, params, t, y, st, v, arrays: bool = False) -> dict:
@@ -131,8 +140,7 @@ def tensor_outputs(system, params, t, y, st, v, arrays: bool = False) -> dict:
                 "convexity_margin": 1.0 - u_s / (D * k.base.convexity)})
     if arrays:
         n = len(np.atleast_1d(x))
-        out = {name: np.array(np.broadcast_to(val, (n,)), dtype=float)
-               for name, val in out.items()}
+        out = {name: _own_array(val, n) for name, val in out.items()}
     return out
 
 
