@@ -1037,7 +1037,10 @@ class ElementSystem:
                 size = max(abs(e1), abs(y[2]), abs(u1), abs(y[5])) or 1.0
                 if abs(e1 - y[1]) > tol * size or abs(u1 - y[4]) > tol * size:
                     return general(t, y)
-            out = rates(t, y, *args)
+            try:
+                out = rates(t, y, *args)
+            except (OverflowError, ZeroDivisionError, ValueError, TypeError):
+                out = None
             if out is None:
                 return general(t, y)
             self.axisymmetric_calls += 1
@@ -1055,7 +1058,7 @@ class ElementSystem:
         ``in_a_row[0]``, a success here resets and whose give-up it keeps)."""
         if not self._fast_built:
             self._fast = self._build_fast()
-        if getattr(self, "_axisymmetric", None) is None:
+        if self._axisymmetric is None:
             return None
         from gsh_lab.models.axisymmetric import SYMMETRY_TOLERANCE as tol
         from gsh_lab.solver.stage import GRID_FAILED_SOLVES

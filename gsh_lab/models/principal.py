@@ -90,11 +90,12 @@ class ElementKernel(Kernel):
         return cache[key]
 
     def axisymmetric_rates_function(self, Ta2: float = 0.0):
-        """``rates(t, y, solve)`` of :mod:`gsh_lab.models._axisymmetric_rates_generated` over
-        this kernel's constants and the stage's ``T_a^2`` (cached per ``T_a``): the right-hand
-        side of an axisymmetric stage, the radial components held alike
-        (:meth:`gsh_lab.models.element.ElementSystem._build_fast`); None where none is
-        generated (every level but the relaxational one with ``T_alpha = 0``)."""
+        """``(strain, held)`` of :mod:`gsh_lab.models._axisymmetric_rates_generated` over this
+        kernel's constants and the stage's ``T_a^2`` (cached per ``T_a``): the right-hand
+        sides of an axisymmetric stage, the radial components held alike, with the axial
+        rate known or the axial row held too
+        (:meth:`gsh_lab.models.element.ElementSystem._axisymmetric_fast`); None where none
+        is generated (every level but the relaxational one with ``T_alpha = 0``)."""
         name = self.rates_variant()
         if name not in AXISYMMETRIC_RATES_VARIANTS:
             return None
