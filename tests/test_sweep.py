@@ -226,6 +226,36 @@ def _untimed(node, skip=()):
     return node
 
 
+def _first_difference(a, b, path="") -> str:
+    """Where two recorded runs (``Node``) first differ, and how (for a failure's message)."""
+    def short(v):
+        text = repr(v)
+        return text if len(text) < 120 else text[:117] + "..."
+
+    for k in sorted(set(a.attrs) | set(b.attrs)):
+        x, y = a.attrs.get(k, "<absent>"), b.attrs.get(k, "<absent>")
+        if not (isinstance(x, str) and isinstance(y, str) and x == y) and not _same(x, y):
+            return f"{path}@{k}: {short(x)} != {short(y)}"
+    for k in sorted(set(a.datasets) | set(b.datasets)):
+        if a.datasets.get(k) != b.datasets.get(k):
+            x, y = a.datasets.get(k), b.datasets.get(k)
+            if x is None or y is None:
+                return f"{path}/{k}: only in one of them"
+            dx, dy = np.asarray(x.data), np.asarray(y.data)
+            if dx.shape != dy.shape or dx.dtype != dy.dtype:
+                return f"{path}/{k}: {dx.dtype}{dx.shape} != {dy.dtype}{dy.shape}"
+            if dx.dtype.kind == "f":
+                i = int(np.argmax(np.abs(dx - dy).ravel()))
+                return f"{path}/{k}: at {i} {dx.ravel()[i]!r} != {dy.ravel()[i]!r}"
+            return f"{path}/{k}: values or attributes differ"
+    for k in sorted(set(a.groups) | set(b.groups)):
+        if k not in a.groups or k not in b.groups:
+            return f"{path}/{k}: only in one of them"
+        if a.groups[k] != b.groups[k]:
+            return _first_difference(a.groups[k], b.groups[k], f"{path}/{k}")
+    return "(no difference found by the walk)"
+
+
 def same_runs(a: Path, b: Path, skip=()) -> int:
     """Every run of two sweep files (of either layout) is equal through ``read_run``:
     every attribute, dataset and dataset attribute, timings (and ``skip``) aside; and the
@@ -236,7 +266,7 @@ def same_runs(a: Path, b: Path, skip=()) -> int:
         for i in range(n):
             ra, rb = _untimed(read_run(fa, i), skip), _untimed(read_run(fb, i), skip)
             assert ra.attrs["run_index"] == i
-            assert ra == rb, f"run {i} differs"
+            assert ra == rb, f"run {i} differs: {_first_difference(ra, rb)}"
     ta, tb = read_summary(a), read_summary(b)
     assert ta.keys() == tb.keys()
     for k in ta:
