@@ -31,24 +31,25 @@ AXIAL = {
 }
 
 
-def _scene(axial, radial="{stress: hold}", T_alpha="0", options="", T_a=""):
+def _scene(axial, radial="{stress: hold}", T_alpha="0", options="", T_a="", control=None):
+    control = control or f"{{axial: {axial}, radial: {radial}}}"
     text = f"""
 material: {{parameter_set: I, overrides: {{T_alpha: {T_alpha}}}}}
 model: {{level: relaxational{options}}}
 samples:
   s: {{density: {{density_ratio: 0.92}}, stress: {{isotropic: 500 kPa}}, T_g0: 1e-5}}
 stages:
-  - control: {{axial: {axial}, radial: {radial}}}
+  - control: {control}
     duration: 10 s{T_a}
 """
     return build_scene(parse_protocol_text(text))
 
 
-def _systems(scene, fast_path=True):
+def _systems(scene, fast_path=True, kappa=0.0):
     plan, stage = scene.samples[0], scene.stages[0]
     k = scene.level.kernel(plan.x0)
     s0 = [float(s) for s in k.stress(k.prepare(plan.y0))]
-    make = lambda on: ElementSystem(k, _drives(stage, s0), 0.0, T_a=stage.T_a,  # noqa: E731
+    make = lambda on: ElementSystem(k, _drives(stage, s0), 0.0, kappa, T_a=stage.T_a,  # noqa: E731
                                     fast_path=on)
     return make(fast_path), make(False), np.array(plan.y0, dtype=float)
 
@@ -117,21 +118,38 @@ def test_outside_the_domain_the_kernel_decides():
     assert axi.axisymmetric_calls == 0
 
 
-@pytest.mark.parametrize("why", ["T_alpha", "radial_targets", "fast_path_off", "volume"])
+WHERE_NOT = {
+    "T_alpha": dict(axial=AXIAL["strain_rate"], T_alpha="1e-6"),  # solve quadratic in v
+    "radial_rates": dict(axial=None, control="{xx: {stress_rate: 1 kPa/s}, yy: {stress_rate: "
+                                             "2 kPa/s}, zz: {strain_rate: 1e-4 /s}}"),
+    "weights": dict(axial=None, control="{radial: {stress: hold}, p: {stress_rate: 1 kPa/s}}"),
+    "volume": dict(axial=AXIAL["strain_rate"], radial="{volume: hold}"),  # no held stress
+    "fast_path_off": dict(axial=AXIAL["strain_rate"]),
+    "kappa": dict(axial=AXIAL["strain_rate"]),
+}
+
+
+@pytest.mark.parametrize("why", sorted(WHERE_NOT))
 def test_not_used_where_it_does_not_apply(why):
-    if why == "T_alpha":  # alpha(T_g): the solve is quadratic in the rates
-        axi, _, y0 = _systems(_scene(AXIAL["strain_rate"], T_alpha="1e-6"))
-    elif why == "radial_targets":
-        axi, _, y0 = _systems(_scene(AXIAL["strain_rate"],
-                                     radial="{stress_rate: 1 kPa/s}"))
-        axi.drives = (axi.drives[0], dataclasses.replace(axi.drives[1], rate=2e3),
-                      axi.drives[2])  # the radial components ramped differently
-    elif why == "fast_path_off":
-        axi, _, y0 = _systems(_scene(AXIAL["strain_rate"]), fast_path=False)
-    else:  # radial strain rates by a volume condition: no held stress
-        axi, _, y0 = _systems(_scene(AXIAL["strain_rate"], radial="{volume: hold}"))
-    axi.rhs_list(0.0, y0)
-    assert axi.axisymmetric_calls == 0
+    axi, general, y0 = _systems(_scene(**WHERE_NOT[why]), fast_path=why != "fast_path_off",
+                                kappa=1.0 if why == "kappa" else 0.0)
+    assert axi.rhs_list(0.0, y0) is not None
+    assert axi.axisymmetric_calls == 0 and axi._axisymmetric is None
+    if why == "weights":  # (the p row combines all three components: a weighted drive)
+        assert any(d.weights is not None for d in axi.drives)
+
+
+def test_radial_targets_equal_to_rounding_still_use_it():
+    """After a stage on the general path (or Radau's) the radial stresses can end an ulp
+    apart; the targets play no part in the solve, so the stage keeps the axisymmetric form."""
+    scene = _scene(AXIAL["strain_rate"])
+    axi, _, y0 = _systems(scene)
+    d0 = axi.drives[0]
+    drives = (d0, dataclasses.replace(axi.drives[1], target=np.nextafter(d0.target, np.inf)),
+              axi.drives[2])
+    s = ElementSystem(axi.kernel, drives, 0.0, fast_path=True)
+    s.rhs_list(0.0, y0)
+    assert s.axisymmetric_calls == 1
 
 
 def test_generated_module_is_current():
@@ -182,8 +200,11 @@ def test_grid_rhs_bounds_guard_and_the_general_path():
 
     rhs = axi.grid_rhs(10.0, [(6, 1e-2)], generic, in_a_row)
     y = _states(y0, n=1)[0]
-    assert rhs(0.5, y) == axi.rhs_list(10.5, y) and in_a_row == [0] and not calls
-    assert axi._v_at == (10.5, y.tobytes(), True)  # the Jacobian reuses these rates
+    expected = axi.rhs_list(10.5, y)
+    axi._v_at = axi._v_cache = None
+    assert rhs(0.5, y) == expected and in_a_row == [0] and not calls
+    # the Jacobian reuses these rates: at the protocol time t0 + tau, as its wrapper asks
+    assert axi._v_at == (10.5, y.tobytes(), True) and axi._v_cache == expected[:3]
     hot = y.copy()
     hot[6] = 2e-2  # past the bound
     assert all(np.isnan(rhs(0.5, hot)))

@@ -995,23 +995,30 @@ class ElementSystem:
 
     def _axisymmetric_fast(self, general):
         """The generated right-hand side of an axisymmetric stage
-        (:mod:`gsh_lab.models._axisymmetric_rates_generated`, from ``tools/
-        generate_axisymmetric_rates.py``): the radial components ``xx``, ``yy`` hold the same
-        stress target (held or ramped alike), the axial one is strain-rate driven,
-        stress-held or behind a spring, no drift correction; at an axisymmetric state (to
-        :data:`gsh_lab.models.axisymmetric.SYMMETRY_TOLERANCE` of its largest strain) the
-        two held radial rows are one, solved here in closed form (a division, or a 2 x 2
-        solve with the axial row), about half the arithmetic of the general generated
-        right-hand side ``general``, which takes every other state (and the states the
-        axisymmetric one returns None at: outside the physical domain, a vanishing
-        determinant). None where it does not apply: another control, another level or
-        variant (``T_alpha > 0``: the solve is quadratic there), or ``fast_path`` off."""
+        (:mod:`gsh_lab.models._axisymmetric_rates_generated`, from
+        ``tools/generate_axisymmetric_rates.py``), or None where it does not apply.
+
+        It applies where the radial components ``xx``, ``yy`` hold their stresses at the same
+        rate (held or ramped alike), the axial one is strain-rate driven, stress-held or
+        behind a spring, without weights and without drift correction, on a level and
+        variant generated (the relaxational level with ``T_alpha = 0``; with
+        ``T_alpha > 0`` the solve is quadratic in the rates), with ``fast_path`` on. At an
+        axisymmetric state the two held radial rows are one, solved in closed form (a
+        division, or a 2 x 2 solve with the axial row): about half the arithmetic of the
+        general generated right-hand side ``general``. That takes every other state: an
+        asymmetry beyond :data:`gsh_lab.models.axisymmetric.SYMMETRY_TOLERANCE` of the
+        largest strain (for the elastic strains: of the largest elastic strain), and the
+        states the axisymmetric form returns None at (outside the physical domain, a
+        vanishing determinant) or fails at."""
         if not self.fast_path or self._general or self.kappa != 0.0:
             return None
         radial_x, radial_y, axial = self.drives
+        # (the targets need not be equal bit for bit: the rows hold their rates, the targets
+        # enter only through the drift correction and the dense-flow pull, both excluded; a
+        # state that is not axisymmetric is caught call by call)
         if (radial_x.kind != STRESS or radial_y.kind != STRESS or radial_x.weights is not None
                 or radial_y.weights is not None or axial.weights is not None
-                or radial_x.target != radial_y.target or radial_x.rate != radial_y.rate
+                or radial_x.rate != radial_y.rate
                 or axial.kind not in (STRAIN_RATE, STRESS, SPRING)
                 or getattr(self.kernel, "pull", 0.0)):
             return None
@@ -1033,9 +1040,10 @@ class ElementSystem:
         def fast(t, y):
             e1, u1 = y[0], y[3]
             if not (e1 == y[1] and u1 == y[4]):  # (exactly, on the whole, but after a Newton
-                # correction with pivoting: then to the tolerance of its largest strain)
-                size = max(abs(e1), abs(y[2]), abs(u1), abs(y[5])) or 1.0
-                if abs(e1 - y[1]) > tol * size or abs(u1 - y[4]) > tol * size:
+                # correction with pivoting: then to the tolerance of the largest strain, and of
+                # the largest elastic strain for the elastic ones)
+                if (abs(e1 - y[1]) > tol * (max(abs(e1), abs(y[2])) or 1.0)
+                        or abs(u1 - y[4]) > tol * max(abs(u1), abs(y[5]))):
                     return general(t, y)
             try:
                 out = rates(t, y, *args)
@@ -1074,10 +1082,9 @@ class ElementSystem:
             if in_a_row[0] > GRID_FAILED_SOLVES:  # given up: NaN for the rest of the call
                 return nan
             e1, u1 = yl[0], yl[3]
-            if e1 == yl[1] and u1 == yl[4] or (
-                    abs(e1 - yl[1]) <= tol * (size := max(abs(e1), abs(yl[2]), abs(u1),
-                                                          abs(yl[5])) or 1.0)
-                    and abs(u1 - yl[4]) <= tol * size):
+            if e1 == yl[1] and u1 == yl[4] or (  # (the tolerances of _axisymmetric_fast)
+                    abs(e1 - yl[1]) <= tol * (max(abs(e1), abs(yl[2])) or 1.0)
+                    and abs(u1 - yl[4]) <= tol * max(abs(u1), abs(yl[5]))):
                 t = t0 + tau
                 try:
                     out = rates(t, yl, *args)
