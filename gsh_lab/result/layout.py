@@ -60,7 +60,8 @@ sample's initial state; SI units (Pa, s).
            stress_controlled (JSON), rate_solves_closed and newton_fallbacks
            (held-stress rate solves in closed form, and by Newton's method as the
            fallback), rate_solves_axisymmetric (of the closed ones, those of the
-           axisymmetric right-hand side), newton_iterations, newton_failures, T_a,
+           axisymmetric right-hand side; the solves of a grid attempt given up count
+           too, so these can exceed nfev), newton_iterations, newton_failures, T_a,
            shear (JSON: the simple-shear control, or null), outputs (JSON: the
            stage's output groups, e.g. ["waves"]), method_used (the method
            that ran the stage, and why if it was a fallback), jacobian (its kind),
