@@ -2,11 +2,12 @@
 sympy).
 
 The right-hand side of the relaxational level for an *axisymmetric* stage of the
-principal-axes element: the radial components ``xx`` and ``yy`` hold the same stress target
-(held or ramped alike), the axial one ``zz`` is strain-rate driven, stress-held or behind a
-spring, and the state is axisymmetric (``eps_xx = eps_yy``, ``u_xx = u_yy``). The step
-motor's pulses and pauses and the spring stages of ``soft_spring_vs_step_motor``, the
-triaxial stages of ``lab_programme``, and their like.
+principal-axes element: the radial components ``xx`` and ``yy`` hold their stresses at the
+same rate (held or ramped alike), the axial one ``zz`` is strain-rate driven, stress-held or
+behind a spring, and the state is axisymmetric (``eps_xx = eps_yy``, ``u_xx = u_yy``). The
+step motor's pulses and pauses and the spring stages of ``soft_spring_vs_step_motor``, the
+held stages of ``metastability`` and ``compaction_tapping``, the creep hold of
+``lab_programme``, and their like.
 
 The equations are those of :mod:`tools.generate_element_rates` (its ``model``: one
 statement of the levels for every generator), with ``u_2 = u_1`` and ``v_2 = v_1``

@@ -4,7 +4,7 @@ The relaxational level's right-hand side for an axisymmetric principal-axes stag
 (radial components held alike; T_alpha = 0): the held rows solved inline, then dy/dt.
 See the generator's docstring.
 
-generator sha256: 873fa1e2a712f7a604be90b34585a4a8eb8bfc59e9aeb0f22943bfb50df924a0
+generator sha256: 2aa98863cce6219679e7d726481fafef27f6a2048ec367112026f8eb242dba28
 model sha256 (tools/generate_element_rates.py): 421458aa44fe203cc1c42efe2cc6bfc455817e20870f6e4d233c4925eea5fa6f
 """
 
