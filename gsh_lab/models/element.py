@@ -196,6 +196,15 @@ def _rate_basis(drives, n_stress: int):
 SMALL_GRID = 24
 
 
+def _nearly_axisymmetric(y, tol: float) -> bool:
+    """Are the radial components of the state ``y`` equal to ``tol`` of the largest strain
+    (the elastic strains: of the largest elastic strain)? The check of the axisymmetric form
+    (:meth:`ElementSystem._axisymmetric_fast`) where they are not equal exactly, as after a
+    Newton correction with pivoting."""
+    return (abs(y[0] - y[1]) <= tol * (max(abs(y[0]), abs(y[2])) or 1.0)
+            and abs(y[3] - y[4]) <= tol * max(abs(y[3]), abs(y[5])))
+
+
 class ElementSystem:
     """Closed right-hand side, Jacobian and control diagnostics for one stage."""
 
@@ -1039,12 +1048,8 @@ class ElementSystem:
 
         def fast(t, y):
             e1, u1 = y[0], y[3]
-            if not (e1 == y[1] and u1 == y[4]):  # (exactly, on the whole, but after a Newton
-                # correction with pivoting: then to the tolerance of the largest strain, and of
-                # the largest elastic strain for the elastic ones)
-                if (abs(e1 - y[1]) > tol * (max(abs(e1), abs(y[2])) or 1.0)
-                        or abs(u1 - y[4]) > tol * max(abs(u1), abs(y[5]))):
-                    return general(t, y)
+            if not (e1 == y[1] and u1 == y[4] or _nearly_axisymmetric(y, tol)):
+                return general(t, y)
             try:
                 out = rates(t, y, *args)
             except (OverflowError, ZeroDivisionError, ValueError, TypeError):
@@ -1082,9 +1087,7 @@ class ElementSystem:
             if in_a_row[0] > GRID_FAILED_SOLVES:  # given up: NaN for the rest of the call
                 return nan
             e1, u1 = yl[0], yl[3]
-            if e1 == yl[1] and u1 == yl[4] or (  # (the tolerances of _axisymmetric_fast)
-                    abs(e1 - yl[1]) <= tol * (max(abs(e1), abs(yl[2])) or 1.0)
-                    and abs(u1 - yl[4]) <= tol * max(abs(u1), abs(yl[5]))):
+            if e1 == yl[1] and u1 == yl[4] or _nearly_axisymmetric(yl, tol):
                 t = t0 + tau
                 try:
                     out = rates(t, yl, *args)
